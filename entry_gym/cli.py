@@ -1,0 +1,118 @@
+"""The ``entry-gym`` command.
+
+Subcommands: ``simulate`` (one mission or entry, CSV + summary + plots) and, when the agents
+package is installed alongside, ``train``, ``evaluate``, ``make-cases`` and ``demo``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+import time
+from pathlib import Path
+
+from entry_gym import __version__
+
+
+def write_run_metadata(out: Path, config_dump: dict | None = None) -> None:
+    """Write the exact command, the package version and the resolved config beside outputs."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "command.txt").write_text(shlex.join(["entry-gym", *sys.argv[1:]]) + "\n")
+    (out / "version.txt").write_text(f"entry-gym {__version__}\n")
+    if config_dump is not None:
+        import yaml
+
+        (out / "resolved_config.yaml").write_text(yaml.safe_dump(config_dump, sort_keys=False))
+
+
+def _fmt_summary(s: dict, indent: str = "  ") -> str:
+    lines = []
+    for k, v in s.items():
+        if isinstance(v, dict):
+            lines.append(f"{indent}{k}:")
+            lines.append(_fmt_summary(v, indent + "  "))
+        elif isinstance(v, float):
+            lines.append(f"{indent}{k:<28s} {v:.6g}")
+        else:
+            lines.append(f"{indent}{k:<28s} {v}")
+    return "\n".join(lines)
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from entry_gym.config import load_config
+    from entry_gym.plotting import plot_trajectory
+    from entry_gym.sim import simulate_mission
+
+    cfg = load_config(args.config, "mission")
+    if args.bank_deg is not None:
+        entry = cfg.entry.model_copy(update={"bank_deg": args.bank_deg})
+        cfg = cfg.model_copy(update={"entry": entry})
+    t0 = time.perf_counter()
+    traj = simulate_mission(cfg)
+    wall = time.perf_counter() - t0
+    out = Path(args.out)
+    write_run_metadata(out, cfg.model_dump())
+    traj.to_csv(out / "trajectory.csv")
+    summary = traj.summary()
+    summary["config"] = str(args.config)
+    summary["wall_time_s"] = wall
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    figs = [] if args.no_plots else plot_trajectory(traj, out, title=cfg.name)
+    print(f"mission {cfg.name} ({args.config}), simulated in {wall * 1e3:.1f} ms:")
+    print(_fmt_summary(summary))
+    print(f"wrote {out / 'trajectory.csv'} ({len(traj)} rows), {out / 'summary.json'}", end="")
+    print("".join(f", {p}" for p in figs))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="entry-gym",
+        description="Capsule deboost-plus-entry simulator and bank-angle guidance gym.",
+    )
+    ap.add_argument("--version", action="version", version=f"entry-gym {__version__}")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    sp = sub.add_parser(
+        "simulate",
+        help="simulate one end-to-end mission (orbit, deboost, coast, entry)",
+        description="Simulate the orbit -> deboost burn -> coast -> 120 km interface -> entry "
+        "mission of a YAML config and write trajectory.csv (one row per integration step, units "
+        "in the headers), summary.json, the run's command/version/resolved config, and PNG plots.",
+    )
+    sp.add_argument("--config", required=True, type=Path,
+                    help="mission YAML (e.g. configs/mission/leo400_deboost165.yaml)")  # fmt: skip
+    sp.add_argument("--out", required=True, type=Path, help="output folder (created if missing)")
+    sp.add_argument("--bank-deg", type=float, default=None,
+                    help="override the config's constant entry bank angle [deg]")  # fmt: skip
+    sp.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    sp.set_defaults(func=cmd_simulate)
+
+    try:  # the agents layer adds train / evaluate / demo when it is installed
+        from agents.cli import add_subcommands
+    except ImportError:
+        add_subcommands = None
+    if add_subcommands is not None:
+        add_subcommands(sub)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    from entry_gym.config import ConfigError
+
+    try:
+        return int(args.func(args) or 0)
+    except ConfigError as err:
+        print(f"entry-gym {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"entry-gym {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

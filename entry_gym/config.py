@@ -1,0 +1,296 @@
+"""YAML configuration, validated into frozen typed objects (pydantic), with clear errors.
+
+Every config file in ``configs/`` loads through :func:`load_config`, which picks the model from
+the file's ``kind:`` key (``vehicle``, ``mission``, ``env``, ``dispersions``, ``train``).
+Unknown keys, wrong types, NaN/inf and out-of-range values raise :class:`ConfigError` whose
+message names the file, the key, the value and the allowed range, e.g.::
+
+    configs/mission/bad.yaml: vehicle.mass_kg = -5.0: must be in (0, 100000] kg
+
+Units live in the key names (``_m``, ``_km``, ``_deg``, ``_kg``, ``_s``); the ``to_sim()``
+methods convert to the SI objects of :mod:`entry_gym.sim`. Paths inside a file (a vehicle file
+named by a mission, an env file named by a training config) are relative to that file.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from entry_gym.sim.aero import DEFAULT_REFERENCE_AREA_M2, AeroTable
+from entry_gym.sim.mission import Dispersion, Integrator, MissionSpec, Vehicle
+
+
+class ConfigError(ValueError):
+    """A configuration file or value is invalid; the message says where and why."""
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, strict=False)
+
+
+def _rng(lo: float | None, hi: float | None, unit: str = "", lo_open=False, hi_open=False, **kw):
+    """A Field with bounds; the bounds are also kept for error messages."""
+    kwargs: dict[str, Any] = {}
+    if lo is not None:
+        kwargs["gt" if lo_open else "ge"] = lo
+    if hi is not None:
+        kwargs["lt" if hi_open else "le"] = hi
+    lb = "(" if lo_open else "["
+    rb = ")" if hi_open else "]"
+    desc = f"{lb}{lo if lo is not None else '-inf'}, {hi if hi is not None else 'inf'}{rb} {unit}"
+    return Field(json_schema_extra={"allowed": desc.strip()}, **kwargs, **kw)
+
+
+# ----------------------------------------------------------------------------------- vehicle
+class AeroTableConfig(_Model):
+    """Seed Table 2 layout: Mach nodes and the trim AoA, C_L, C_D at each."""
+
+    mach: list[Annotated[float, _rng(0, 100)]] = [0.0, 30.0]
+    aoa_deg: list[Annotated[float, _rng(-90, 90, "deg")]] = [-15.0, -15.0]
+    cl: list[Annotated[float, _rng(-5, 5)]] = [0.25, 0.25]
+    cd: list[Annotated[float, _rng(0, 10, lo_open=True)]] = [1.25, 1.25]
+
+    @model_validator(mode="after")
+    def _same_length(self):
+        n = len(self.mach)
+        if n < 1 or not (len(self.aoa_deg) == len(self.cl) == len(self.cd) == n):
+            raise ValueError("mach, aoa_deg, cl and cd must be lists of the same length >= 1")
+        if any(b <= a for a, b in zip(self.mach, self.mach[1:], strict=False)):
+            raise ValueError(f"mach nodes must increase strictly, got {self.mach}")
+        return self
+
+    def to_sim(self) -> AeroTable:
+        return AeroTable(tuple(self.mach), tuple(self.aoa_deg), tuple(self.cl), tuple(self.cd))
+
+
+class VehicleConfig(_Model):
+    kind: Literal["vehicle"] = "vehicle"
+    name: str = "capsule"
+    mass_kg: float = _rng(0, 1e5, "kg", lo_open=True, default=5000.0)
+    reference_area_m2: float = _rng(0, 1e3, "m^2", lo_open=True, default=DEFAULT_REFERENCE_AREA_M2)
+    nose_radius_m: float = _rng(0, 100, "m", lo_open=True, default=3.7)
+    isp_s: float = _rng(0, 1e4, "s", lo_open=True, default=300.0)
+    thrust_n: float = _rng(0, 1e7, "N", lo_open=True, default=4000.0)
+    aero: AeroTableConfig = AeroTableConfig()
+
+    def to_sim(self, mass_kg: float | None = None) -> Vehicle:
+        return Vehicle(
+            mass_kg=self.mass_kg if mass_kg is None else mass_kg,
+            reference_area_m2=self.reference_area_m2,
+            nose_radius_m=self.nose_radius_m,
+            aero=self.aero.to_sim(),
+            isp_s=self.isp_s,
+            thrust_n=self.thrust_n,
+        )
+
+
+class IntegratorConfig(_Model):
+    method: Literal["euler", "rk4", "dp54"] = "rk4"
+    entry_step_s: float = _rng(0, 100, "s", lo_open=True, default=1.0)
+    orbit_step_s: float = _rng(0, 1000, "s", lo_open=True, default=10.0)
+    burn_step_s: float = _rng(0, 100, "s", lo_open=True, default=2.0)
+    rtol: float = _rng(1e-14, 1e-2, default=1e-9)
+
+    def to_sim(self) -> Integrator:
+        return Integrator(self.method, self.entry_step_s, self.orbit_step_s, self.burn_step_s,
+                          self.rtol)  # fmt: skip
+
+
+# ----------------------------------------------------------------------------------- mission
+class OrbitConfig(_Model):
+    altitude_km: float = _rng(150, 5000, "km", default=400.0)
+    inclination_deg: float = _rng(0, 180, "deg", default=51.6)
+    raan_deg: float = _rng(-360, 360, "deg", default=0.0)
+    arg_latitude_deg: float = _rng(-360, 360, "deg", default=0.0)
+
+
+class DeboostConfig(_Model):
+    start_s: float = _rng(0, 1e6, "s", default=600.0)
+    delta_v_ms: float = _rng(0, 3000, "m/s", lo_open=True, default=165.0)
+    pitch_deg: float = _rng(-90, 90, "deg", default=0.0)
+    yaw_deg: float = _rng(-90, 90, "deg", default=0.0)
+
+
+class EntryConfig(_Model):
+    interface_altitude_km: float = _rng(50, 1000, "km", default=120.0)
+    terminal_altitude_km: float = _rng(0, 100, "km", default=7.0)
+    bank_deg: float = _rng(-180, 180, "deg", default=0.0)
+
+
+class MissionConfig(_Model):
+    kind: Literal["mission"] = "mission"
+    name: str = "mission"
+    #: mass at the start of the orbit phase [kg] (the burn consumes propellant from it)
+    initial_mass_kg: float = _rng(0, 1e5, "kg", lo_open=True, default=5280.0)
+    orbit: OrbitConfig = OrbitConfig()
+    deboost: DeboostConfig = DeboostConfig()
+    entry: EntryConfig = EntryConfig()
+    vehicle: VehicleConfig = VehicleConfig()  # inline, or a file path resolved by load_config
+    integrator: IntegratorConfig = IntegratorConfig()
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        if self.entry.interface_altitude_km >= self.orbit.altitude_km:
+            raise ValueError(
+                f"entry.interface_altitude_km={self.entry.interface_altitude_km} must be below "
+                f"orbit.altitude_km={self.orbit.altitude_km}"
+            )
+        if self.entry.terminal_altitude_km >= self.entry.interface_altitude_km:
+            raise ValueError("entry.terminal_altitude_km must be below entry.interface_altitude_km")
+        return self
+
+    def to_sim(self) -> MissionSpec:
+        veh = self.vehicle
+        return MissionSpec(
+            orbit_altitude_m=self.orbit.altitude_km * 1e3,
+            inclination_deg=self.orbit.inclination_deg,
+            raan_deg=self.orbit.raan_deg,
+            arg_latitude_deg=self.orbit.arg_latitude_deg,
+            deboost_start_s=self.deboost.start_s,
+            deboost_delta_v_ms=self.deboost.delta_v_ms,
+            deboost_pitch_deg=self.deboost.pitch_deg,
+            deboost_yaw_deg=self.deboost.yaw_deg,
+            interface_altitude_m=self.entry.interface_altitude_km * 1e3,
+            terminal_altitude_m=self.entry.terminal_altitude_km * 1e3,
+            bank_deg=self.entry.bank_deg,
+            vehicle=veh.to_sim(mass_kg=self.initial_mass_kg),
+            integrator=self.integrator.to_sim(),
+            dispersion=Dispersion(),
+        )
+
+
+# ----------------------------------------------------------------------------------- loading
+_MODELS: dict[str, type[_Model]] = {"vehicle": VehicleConfig, "mission": MissionConfig}
+
+
+def register_kind(kind: str, model: type[_Model]) -> None:
+    """Make ``load_config`` accept files with ``kind: <kind>`` (used by the env and agents)."""
+    _MODELS[kind] = model
+
+
+def _allowed(model: type[BaseModel], loc: tuple) -> str | None:
+    """The documented allowed range of the field at ``loc``, if it has one."""
+    cur: Any = model
+    info = None
+    for part in loc:
+        if isinstance(part, int):
+            continue
+        if not (isinstance(cur, type) and issubclass(cur, BaseModel)):
+            return None
+        info = cur.model_fields.get(part)
+        if info is None:
+            return None
+        ann = info.annotation
+        cur = ann
+        # unwrap Optional / list / union to the first model type inside
+        args = getattr(ann, "__args__", ()) or ()
+        for a in args:
+            if isinstance(a, type) and issubclass(a, BaseModel):
+                cur = a
+                break
+    if info is None:
+        return None
+    extra = info.json_schema_extra
+    if isinstance(extra, dict) and "allowed" in extra:
+        return str(extra["allowed"])
+    return None
+
+
+def format_validation_error(err: ValidationError, model: type[BaseModel], source: str) -> str:
+    """One line per problem: ``source: key.path = value: message (allowed range)``."""
+    lines = []
+    for e in err.errors():
+        loc = tuple(p for p in e["loc"] if not (isinstance(p, str) and p.startswith("function-")))
+        key = ".".join(str(p) for p in loc) or "<top level>"
+        val = e.get("input")
+        msg = e["msg"]
+        if e["type"] == "extra_forbidden":
+            fields = sorted(_fields_at(model, loc[:-1]))
+            lines.append(f"{source}: unknown key '{key}' (allowed keys here: {', '.join(fields)})")
+            continue
+        allowed = _allowed(model, loc)
+        rng_txt = f"; allowed range {allowed}" if allowed else ""
+        if isinstance(val, float) and not math.isfinite(val):
+            msg = "must be a finite number"
+        shown = val if not isinstance(val, dict) else "{...}"
+        lines.append(f"{source}: {key} = {shown!r}: {msg}{rng_txt}")
+    return "\n".join(lines)
+
+
+def _fields_at(model: type[BaseModel], loc: tuple) -> list[str]:
+    cur: Any = model
+    for part in loc:
+        if isinstance(part, int):
+            continue
+        info = cur.model_fields.get(part)
+        if info is None:
+            return []
+        cur = info.annotation
+        for a in getattr(cur, "__args__", ()) or ():
+            if isinstance(a, type) and issubclass(a, BaseModel):
+                cur = a
+                break
+        if not (isinstance(cur, type) and issubclass(cur, BaseModel)):
+            return []
+    return list(cur.model_fields)
+
+
+def validate(model: type[_Model], data: dict, source: str = "<config>") -> Any:
+    """Validate a mapping into ``model``; raise :class:`ConfigError` with a clear message."""
+    try:
+        return model.model_validate(data)
+    except ValidationError as err:
+        raise ConfigError(format_validation_error(err, model, source)) from None
+
+
+def read_yaml(path: str | Path) -> dict:
+    """Read a YAML mapping; errors name the file."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: config file not found")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as err:
+        raise ConfigError(f"{path}: not valid YAML: {err}") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: the top level must be a mapping of keys to values")
+    return data
+
+
+def load_config(path: str | Path, kind: str | None = None) -> Any:
+    """Load and validate a config file into its frozen model.
+
+    Args:
+        path: YAML file.
+        kind: expected kind; default: the file's own ``kind:`` key.
+
+    Raises:
+        ConfigError: naming the file, the key, the value and the allowed range.
+    """
+    path = Path(path)
+    data = read_yaml(path)
+    k = kind or data.get("kind")
+    if k is None:
+        raise ConfigError(f"{path}: missing key 'kind' (one of {', '.join(sorted(_MODELS))})")
+    if k not in _MODELS:
+        raise ConfigError(f"{path}: kind = {k!r}: must be one of {', '.join(sorted(_MODELS))}")
+    if "kind" in data and data["kind"] != k:
+        raise ConfigError(f"{path}: kind = {data['kind']!r}, expected {k!r}")
+    data = dict(data)
+    data["kind"] = k
+    model = _MODELS[k]
+    # resolve file references (relative to this file) before validation
+    if k == "mission" and isinstance(data.get("vehicle"), str):
+        vpath = (path.parent / data["vehicle"]).resolve()
+        data["vehicle"] = load_config(vpath, "vehicle").model_dump()
+    hook = getattr(model, "resolve_references", None)
+    if hook is not None:
+        data = hook(data, path)
+    return validate(model, data, str(path))

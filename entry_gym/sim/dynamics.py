@@ -1,0 +1,237 @@
+"""The one state-derivative kernel of the simulator (seed 1.3, 3.4, 4.1, 5.2).
+
+State ``y`` (length 8, ECI, SI): position x, y, z [m]; inertial velocity vx, vy, vz [m/s];
+mass m [kg]; integrated Sutton-Graves stagnation heat load Q [J/m^2].
+
+    dr/dt = v
+    dv/dt = g_J2(r) + (T / m) (-v / |v|) [burn] + (L + D) / m [aero]
+    dm/dt = -mdot [burn]
+    dQ/dt = k_SG sqrt(rho / r_n) V_rel^3 [aero]
+
+Aerodynamic forces use the air-relative velocity v_rel = v - omega x r (the atmosphere
+co-rotates with the Earth), drag D = C_D q S along -v_rel and lift L = C_L q S perpendicular to
+it, in the plane of v_rel and the local vertical for bank 0, rotated right by positive bank.
+This is algebraically the seed's body-axis route (C_A, C_N through [AB], [GA], [IG]); see
+:func:`entry_gym.sim.frames.aero_force_eci_body_route` and the test that proves equality.
+
+Every phase (orbit, burn, coast, entry) and the env and the predictor use this kernel; what
+differs is the parameter vector ``p`` (layout below), never the physics.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from entry_gym.sim._jit import njit
+from entry_gym.sim.aero import aero_coefficients
+from entry_gym.sim.atmosphere import density_and_sound_speed
+from entry_gym.sim.constants import EARTH_ROTATION_RADS, SUTTON_GRAVES_K_EARTH
+from entry_gym.sim.earth import altitude_m, gravity_j2
+
+N_STATE = 8
+
+# Parameter vector layout (float64 array of length N_PARAMS).
+P_AREA_M2 = 0  # reference area [m^2]
+P_CL_SCALE = 1  # multiplier on tabulated C_L [-]
+P_CD_SCALE = 2  # multiplier on tabulated C_D [-]
+P_AERO_ON = 3  # 1.0: aerodynamic forces on, 0.0: off
+P_THRUST_N = 4  # thrust [N] along -v_inertial while > 0
+P_MDOT_KGS = 5  # propellant mass flow [kg/s]
+P_NOSE_RADIUS_M = 6  # nose radius for Sutton-Graves [m]
+P_BANK0_RAD = 7  # bank at the start of the current command [rad]
+P_BANK_CMD_RAD = 8  # commanded bank [rad]
+P_BANK_RATE_RADS = 9  # bank-rate limit [rad/s]; <= 0 means instantaneous
+P_BANK_T0_S = 10  # time the current command started [s]
+P_DENSITY_SCALE = 11  # constant density multiplier [-]
+P_THRUST_DIR = 12  # direction of thrust: -1 retrograde (default), +1 prograde
+P_PITCH_RAD = 13  # thrust pointing error towards the radial direction [rad] (dispersion)
+P_YAW_RAD = 14  # thrust pointing error towards the orbit normal [rad] (dispersion)
+N_PARAMS = 15
+
+#: [m] altitude nodes of the altitude-correlated density perturbation (linear in between).
+DENSITY_PERTURBATION_ALTITUDES_M = np.arange(0.0, 150001.0, 5000.0)
+N_DENSITY_NODES = DENSITY_PERTURBATION_ALTITUDES_M.shape[0]
+_DP_STEP_M = 5000.0
+
+
+def default_params() -> np.ndarray:
+    """A parameter vector with aero on, no thrust, bank 0 and nominal scales."""
+    p = np.zeros(N_PARAMS)
+    p[P_AREA_M2] = math.pi * 1.55**2
+    p[P_CL_SCALE] = 1.0
+    p[P_CD_SCALE] = 1.0
+    p[P_AERO_ON] = 1.0
+    p[P_NOSE_RADIUS_M] = 1.0
+    p[P_DENSITY_SCALE] = 1.0
+    p[P_THRUST_DIR] = -1.0
+    return p
+
+
+def nominal_density_perturbation() -> np.ndarray:
+    """Zero perturbation at every altitude node."""
+    return np.zeros(N_DENSITY_NODES)
+
+
+@njit
+def bank_at(t, p):
+    """Bank angle [rad] at time ``t`` [s]: the command followed through the rate limit.
+
+    The bank moves linearly from ``P_BANK0_RAD`` towards ``P_BANK_CMD_RAD`` at the rate limit
+    from ``P_BANK_T0_S`` on, then holds. Signed angles are not wrapped: a change from +170 to
+    -170 deg passes through 0 (lift up), as a capsule's reversal through lift-up does.
+    """
+    rate = p[P_BANK_RATE_RADS]
+    cmd = p[P_BANK_CMD_RAD]
+    if rate <= 0.0:
+        return cmd
+    b0 = p[P_BANK0_RAD]
+    dt = t - p[P_BANK_T0_S]
+    if dt <= 0.0:
+        return b0
+    step = rate * dt
+    d = cmd - b0
+    if d > step:
+        return b0 + step
+    if d < -step:
+        return b0 - step
+    return cmd
+
+
+@njit
+def density_factor(altitude_m, p, density_perturbation):
+    """Multiplier on the standard density: scale * (1 + perturbation(altitude)), >= 0.01."""
+    u = altitude_m / _DP_STEP_M
+    n = density_perturbation.shape[0]
+    if u <= 0.0:
+        d = density_perturbation[0]
+    elif u >= n - 1:
+        d = density_perturbation[n - 1]
+    else:
+        i = int(u)
+        w = u - i
+        d = density_perturbation[i] + w * (density_perturbation[i + 1] - density_perturbation[i])
+    f = p[P_DENSITY_SCALE] * (1.0 + d)
+    return f if f > 0.01 else 0.01
+
+
+@njit
+def air_data(y, p, aero_table, density_perturbation):
+    """Air data at a state: (altitude_m, rho, V_rel, Mach, aoa_rad, cl, cd, vrx, vry, vrz)."""
+    x, yy, z = y[0], y[1], y[2]
+    h = altitude_m(x, yy, z)
+    rho, a = density_and_sound_speed(h)
+    rho *= density_factor(h, p, density_perturbation)
+    vrx = y[3] + EARTH_ROTATION_RADS * yy
+    vry = y[4] - EARTH_ROTATION_RADS * x
+    vrz = y[5]
+    vr = math.sqrt(vrx * vrx + vry * vry + vrz * vrz)
+    mach = vr / a
+    aoa, cl, cd = aero_coefficients(mach, aero_table)
+    return h, rho, vr, mach, aoa, cl * p[P_CL_SCALE], cd * p[P_CD_SCALE], vrx, vry, vrz
+
+
+@njit
+def rhs(t, y, dydt, p, aero_table, density_perturbation):
+    """Write dy/dt into ``dydt`` for time ``t`` [s] and state ``y`` (layout in module doc).
+
+    Args:
+        t: [s] time.
+        y: state, length 8.
+        dydt: output array, length 8.
+        p: parameter vector (layout ``P_*``).
+        aero_table: (4, n) Mach table from :meth:`entry_gym.sim.aero.AeroTable.as_array`.
+        density_perturbation: relative density perturbation at
+            ``DENSITY_PERTURBATION_ALTITUDES_M``.
+    """
+    x, yy, z = y[0], y[1], y[2]
+    vx, vy, vz = y[3], y[4], y[5]
+    m = y[6]
+    gx, gy, gz = gravity_j2(x, yy, z)
+    ax, ay, az = gx, gy, gz
+    qdot = 0.0
+    thrust = p[P_THRUST_N]
+    if thrust > 0.0:
+        v = math.sqrt(vx * vx + vy * vy + vz * vz)
+        ux, uy, uz = vx / v, vy / v, vz / v
+        f = thrust / m
+        pitch = p[P_PITCH_RAD]
+        yaw = p[P_YAW_RAD]
+        if pitch == 0.0 and yaw == 0.0:
+            s = p[P_THRUST_DIR] * f
+            ax += s * ux
+            ay += s * uy
+            az += s * uz
+        else:
+            # pointing error: pitch tilts the thrust towards the radial direction (in the
+            # orbital plane), yaw towards the orbit normal u x p
+            r = math.sqrt(x * x + yy * yy + z * z)
+            rv = (x * ux + yy * uy + z * uz) / r
+            px, py, pz = x / r - rv * ux, yy / r - rv * uy, z / r - rv * uz
+            pn = math.sqrt(px * px + py * py + pz * pz)
+            px, py, pz = px / pn, py / pn, pz / pn
+            wx, wy, wz = uy * pz - uz * py, uz * px - ux * pz, ux * py - uy * px
+            cp, sp, cy, sy = math.cos(pitch), math.sin(pitch), math.cos(yaw), math.sin(yaw)
+            cu = p[P_THRUST_DIR] * cp * cy
+            cw = cp * sy
+            ax += f * (cu * ux + sp * px + cw * wx)
+            ay += f * (cu * uy + sp * py + cw * wy)
+            az += f * (cu * uz + sp * pz + cw * wz)
+        dydt[6] = -p[P_MDOT_KGS]
+    else:
+        dydt[6] = 0.0
+    if p[P_AERO_ON] > 0.0:
+        h, rho, vr, mach, aoa, cl, cd, vrx, vry, vrz = air_data(
+            y, p, aero_table, density_perturbation
+        )
+        if vr > 0.0 and rho > 0.0:
+            qs_m = 0.5 * rho * vr * vr * p[P_AREA_M2] / m
+            ux, uy, uz = vrx / vr, vry / vr, vrz / vr
+            r = math.sqrt(x * x + yy * yy + z * z)
+            rx, ry, rz = x / r, yy / r, z / r
+            # up, perpendicular to v_rel, in the vertical plane: -Z_A of the seed's ARVS
+            ru = rx * ux + ry * uy + rz * uz
+            nx, ny, nz = rx - ru * ux, ry - ru * uy, rz - ru * uz
+            nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+            nx, ny, nz = nx / nn, ny / nn, nz / nn
+            # right: Y_A = Z_A x X_A = -(n x u) = u x n
+            ex = uy * nz - uz * ny
+            ey = uz * nx - ux * nz
+            ez = ux * ny - uy * nx
+            sigma = bank_at(t, p)
+            cs, ss = math.cos(sigma), math.sin(sigma)
+            lx, ly, lz = cs * nx + ss * ex, cs * ny + ss * ey, cs * nz + ss * ez
+            ax += qs_m * (cl * lx - cd * ux)
+            ay += qs_m * (cl * ly - cd * uy)
+            az += qs_m * (cl * lz - cd * uz)
+            qdot = SUTTON_GRAVES_K_EARTH * math.sqrt(rho / p[P_NOSE_RADIUS_M]) * vr * vr * vr
+    dydt[0] = vx
+    dydt[1] = vy
+    dydt[2] = vz
+    dydt[3] = ax
+    dydt[4] = ay
+    dydt[5] = az
+    dydt[7] = qdot
+
+
+# Terminal events: each row of the (k, 2) ``events`` array is (kind, value); an event fires when
+# its function g(y) falls through zero (from > 0 to <= 0).
+EV_ALTITUDE_BELOW = 0.0  # g = altitude - value
+EV_ALTITUDE_ABOVE = 1.0  # g = value - altitude
+EV_SPEED_REL_BELOW = 2.0  # g = V_rel - value
+EV_MASS_BELOW = 3.0  # g = mass - value
+
+
+@njit
+def event_function(kind, value, y):
+    """Value of one event function g at state ``y`` (see ``EV_*``)."""
+    if kind == EV_ALTITUDE_BELOW:
+        return altitude_m(y[0], y[1], y[2]) - value
+    if kind == EV_ALTITUDE_ABOVE:
+        return value - altitude_m(y[0], y[1], y[2])
+    if kind == EV_SPEED_REL_BELOW:
+        vrx = y[3] + EARTH_ROTATION_RADS * y[1]
+        vry = y[4] - EARTH_ROTATION_RADS * y[0]
+        return math.sqrt(vrx * vrx + vry * vry + y[5] * y[5]) - value
+    return y[6] - value
