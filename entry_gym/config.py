@@ -164,8 +164,203 @@ class MissionConfig(_Model):
         )
 
 
+# ----------------------------------------------------------------------------------- dispersions
+class Distribution(_Model):
+    """One dispersed quantity: ``normal`` (mean, std, optional clip) or ``uniform`` (low, high),
+    or ``fixed`` (value)."""
+
+    dist: Literal["normal", "uniform", "fixed"] = "fixed"
+    mean: float = 0.0
+    std: float = _rng(0, None, default=0.0)
+    clip: tuple[float, float] | None = None
+    low: float = 0.0
+    high: float = 0.0
+    value: float | None = None
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.dist == "uniform" and not self.high >= self.low:
+            raise ValueError(f"uniform needs high >= low, got low={self.low}, high={self.high}")
+        if self.clip is not None and not self.clip[1] >= self.clip[0]:
+            raise ValueError(f"clip must be [low, high] with high >= low, got {self.clip}")
+        return self
+
+    def nominal(self) -> float:
+        if self.dist == "fixed":
+            return self.value if self.value is not None else self.mean
+        if self.dist == "uniform":
+            return 0.5 * (self.low + self.high)
+        return self.mean
+
+    def bounds(self) -> tuple[float, float]:
+        if self.dist == "uniform":
+            return self.low, self.high
+        if self.dist == "normal" and self.clip is not None:
+            return self.clip
+        if self.dist == "normal":
+            return self.mean - 6 * self.std, self.mean + 6 * self.std
+        v = self.nominal()
+        return v, v
+
+
+def _fixed(v: float) -> Distribution:
+    return Distribution(dist="fixed", value=v)
+
+
+class DensityPerturbationConfig(_Model):
+    """Altitude-correlated relative density error: a first-order Gauss-Markov process along
+    altitude on the 5 km nodes (std ``std``, correlation length ``correlation_km``)."""
+
+    std: float = _rng(0, 0.5, default=0.0)
+    correlation_km: float = _rng(0, 1000, "km", lo_open=True, default=10.0)
+
+
+class DispersionConfig(_Model):
+    """Dispersions drawn at each reset (``kind: dispersions``); nominal when all fixed."""
+
+    kind: Literal["dispersions"] = "dispersions"
+    name: str = "nominal"
+    mass_scale: Distribution = _fixed(1.0)
+    cl_scale: Distribution = _fixed(1.0)
+    cd_scale: Distribution = _fixed(1.0)
+    density_scale: Distribution = _fixed(1.0)
+    density_perturbation: DensityPerturbationConfig = DensityPerturbationConfig()
+    deboost_delta_v_error_ms: Distribution = _fixed(0.0)
+    deboost_pitch_deg: Distribution = _fixed(0.0)
+    deboost_yaw_deg: Distribution = _fixed(0.0)
+    interface_speed_error_ms: Distribution = _fixed(0.0)
+    interface_fpa_error_deg: Distribution = _fixed(0.0)
+
+    @model_validator(mode="after")
+    def _physical(self):
+        for name, lo, hi in (
+            ("mass_scale", 0.5, 1.5),
+            ("cl_scale", 0.0, 3.0),
+            ("cd_scale", 0.3, 3.0),
+            ("density_scale", 0.3, 3.0),
+            ("deboost_delta_v_error_ms", -100.0, 100.0),
+            ("deboost_pitch_deg", -30.0, 30.0),
+            ("deboost_yaw_deg", -30.0, 30.0),
+            ("interface_speed_error_ms", -1000.0, 1000.0),
+            ("interface_fpa_error_deg", -5.0, 5.0),
+        ):
+            d: Distribution = getattr(self, name)
+            a, b = d.bounds()
+            if d.dist == "normal" and d.clip is None and d.std > 0:
+                raise ValueError(f"{name}: a normal distribution needs clip: [low, high]")
+            if a < lo or b > hi:
+                raise ValueError(
+                    f"{name}: values from {a} to {b} leave the physical range [{lo}, {hi}]"
+                )
+        return self
+
+
+def standard_dispersions() -> DispersionConfig:
+    """The shipped default dispersions (= configs/dispersions/standard.yaml; tested equal)."""
+
+    def n(mean, std, lo, hi):
+        return Distribution(dist="normal", mean=mean, std=std, clip=(lo, hi))
+
+    return DispersionConfig(
+        name="standard",
+        mass_scale=n(1.0, 0.01, 0.97, 1.03),
+        cl_scale=n(1.0, 0.05, 0.85, 1.15),
+        cd_scale=n(1.0, 0.03, 0.91, 1.09),
+        density_scale=n(1.0, 0.07, 0.8, 1.2),
+        density_perturbation=DensityPerturbationConfig(std=0.03, correlation_km=10.0),
+        deboost_delta_v_error_ms=n(0.0, 1.5, -4.5, 4.5),
+        deboost_pitch_deg=n(0.0, 1.0, -3.0, 3.0),
+        deboost_yaw_deg=n(0.0, 1.0, -3.0, 3.0),
+        interface_speed_error_ms=n(0.0, 10.0, -30.0, 30.0),
+        interface_fpa_error_deg=n(0.0, 0.05, -0.15, 0.15),
+    )
+
+
+# ----------------------------------------------------------------------------------- env
+class RewardConfig(_Model):
+    """Episode cost J = w_heat peak(rho V^3)/ref_heat + w_load peak(drag load)/ref_load_g
+    + w_miss |h_gate - target|/ref_miss_m (+ failure charge); see entry_gym.metrics."""
+
+    w_heat: float = _rng(0, 1e3, default=1.0)
+    w_load: float = _rng(0, 1e3, default=1.0)
+    w_miss: float = _rng(0, 1e3, default=1.0)
+    ref_heat: float = _rng(0, 1e12, "kg/s^3", lo_open=True, default=2.0e8)
+    ref_load_g: float = _rng(0, 100, "g", lo_open=True, default=3.0)
+    ref_miss_m: float = _rng(0, 1e6, "m", lo_open=True, default=1000.0)
+    failure_miss_m: float = _rng(0, 1e6, "m", lo_open=True, default=100e3)
+    failure_charge: float = _rng(0, 1e6, default=5.0)
+
+
+class InterfaceConfig(_Model):
+    """Entry-interface state for ``start: interface`` (air-relative, geodetic)."""
+
+    altitude_km: float = _rng(50, 1000, "km", default=120.0)
+    speed_ms: float = _rng(1000, 12000, "m/s", default=7550.0)
+    fpa_deg: float = _rng(-30, 5, "deg", default=-2.54)
+    heading_deg: float = _rng(-360, 360, "deg", default=132.9)
+    latitude_deg: float = _rng(-90, 90, "deg", default=34.8)
+    longitude_deg: float = _rng(-360, 360, "deg", default=138.1)
+    mass_kg: float = _rng(0, 1e5, "kg", lo_open=True, default=4992.0)
+
+
+class EnvConfig(_Model):
+    """``EntryGuidance-v0`` settings (``kind: env``); every key is a constructor argument."""
+
+    kind: Literal["env"] = "env"
+    name: str = "entry_guidance"
+    start: Literal["deboost", "interface"] = "deboost"
+    mission: MissionConfig = MissionConfig()
+    interface: InterfaceConfig = InterfaceConfig()
+    dispersions: DispersionConfig = standard_dispersions()
+    guidance_period_s: float = _rng(0.05, 30, "s", default=1.0)
+    integration_step_s: float = _rng(0.01, 30, "s", default=1.0)
+    bank_rate_limit_degs: float | None = _rng(0, 360, "deg/s", lo_open=True, default=20.0)
+    initial_bank_deg: float = _rng(-180, 180, "deg", default=0.0)
+    gate_speed_ms: float = _rng(100, 7000, "m/s", default=1000.0)
+    target_altitude_m: float = _rng(1000, 100000, "m", default=26000.0)
+    floor_altitude_m: float = _rng(0, 100000, "m", default=15000.0)
+    max_flight_time_s: float = _rng(10, 20000, "s", default=1500.0)
+    reward: RewardConfig = RewardConfig()
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        itf = self.mission.entry.interface_altitude_km * 1e3
+        if self.start == "interface":
+            itf = self.interface.altitude_km * 1e3
+        if not self.floor_altitude_m < self.target_altitude_m < itf:
+            raise ValueError(
+                f"need floor_altitude_m ({self.floor_altitude_m}) < target_altitude_m "
+                f"({self.target_altitude_m}) < interface altitude ({itf} m)"
+            )
+        worst = max(self.target_altitude_m - self.floor_altitude_m, itf - self.target_altitude_m)
+        if self.reward.failure_miss_m < worst:
+            raise ValueError(
+                f"reward.failure_miss_m={self.reward.failure_miss_m} must be >= {worst} m, the "
+                "largest miss a gate crossing can have, so that no failed ending is cheaper"
+            )
+        if self.integration_step_s > self.guidance_period_s:
+            raise ValueError("integration_step_s must not exceed guidance_period_s")
+        return self
+
+    @classmethod
+    def resolve_references(cls, data: dict, path: Path) -> dict:
+        """Load ``mission:`` and ``dispersions:`` given as file paths (relative to ``path``)."""
+        data = dict(data)
+        if isinstance(data.get("mission"), str):
+            data["mission"] = load_config(path.parent / data["mission"], "mission").model_dump()
+        if isinstance(data.get("dispersions"), str):
+            dpath = path.parent / data["dispersions"]
+            data["dispersions"] = load_config(dpath, "dispersions").model_dump()
+        return data
+
+
 # ----------------------------------------------------------------------------------- loading
-_MODELS: dict[str, type[_Model]] = {"vehicle": VehicleConfig, "mission": MissionConfig}
+_MODELS: dict[str, type[_Model]] = {
+    "vehicle": VehicleConfig,
+    "mission": MissionConfig,
+    "dispersions": DispersionConfig,
+    "env": EnvConfig,
+}
 
 
 def register_kind(kind: str, model: type[_Model]) -> None:

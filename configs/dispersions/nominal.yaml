@@ -1,0 +1,3 @@
+# No dispersions: every reset flies the nominal case.
+kind: dispersions
+name: nominal

@@ -1,0 +1,5 @@
+"""Gymnasium environments over the simulator (registered by ``import entry_gym``)."""
+
+from entry_gym.envs.entry_guidance import EntryGuidanceEnv, make_env_config
+
+__all__ = ["EntryGuidanceEnv", "make_env_config"]

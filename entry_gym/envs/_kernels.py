@@ -1,0 +1,118 @@
+"""Compiled helpers of the env: one guidance cycle and the observation, in one call.
+
+They call the simulator's own kernel (:func:`entry_gym.sim.integrators.propagate`), so the env
+flies exactly the physics of ``simulate_entry``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from entry_gym.sim._jit import njit
+from entry_gym.sim.constants import G0_MS2
+from entry_gym.sim.dynamics import (
+    P_AREA_M2,
+    P_BANK0_RAD,
+    P_BANK_CMD_RAD,
+    P_BANK_T0_S,
+    air_data,
+)
+from entry_gym.sim.integrators import METHOD_RK4, propagate
+
+# Observation layout: (name, unit, scale divisor, low, high)
+OBS_SPEC = (
+    ("altitude", "m", 1e5, 0.0, 1.5),
+    ("speed_relative", "m/s", 7.5e3, 0.0, 1.3),
+    ("fpa_relative", "deg", 10.0, -9.0, 9.0),
+    ("cos_bank", "-", 1.0, -1.0, 1.0),
+    ("sin_bank", "-", 1.0, -1.0, 1.0),
+    ("drag_acceleration", "g", 5.0, 0.0, 20.0),
+    ("peak_heat_flux_indicator", "ref_heat", 1.0, 0.0, 50.0),
+    ("peak_drag_load", "ref_load_g", 1.0, 0.0, 50.0),
+    ("altitude_minus_target", "m", 1e4, -10.0, 15.0),
+    ("speed_minus_gate", "m/s", 7.5e3, -1.0, 1.3),
+    ("target_altitude", "m", 1e5, 0.0, 1.0),
+    ("time_since_interface", "s", 1e3, 0.0, 30.0),
+    ("altitude_rate", "m/s", 1e3, -10.0, 10.0),
+)
+N_OBS = len(OBS_SPEC)
+OBS_LOW = np.array([s[3] for s in OBS_SPEC], dtype=np.float32)
+OBS_HIGH = np.array([s[4] for s in OBS_SPEC], dtype=np.float32)
+
+# Slots of the env's float64 state vector ``st``.
+S_T = 0  # time [s]
+S_BANK = 1  # current bank [rad]
+S_T_INTERFACE = 2  # time at the interface [s]
+S_TARGET_M = 3  # target gate altitude [m]
+S_GATE_MS = 4  # gate speed [m/s]
+S_REF_HEAT = 5
+S_REF_LOAD = 6
+S_PERIOD = 7  # guidance period [s]
+S_STEP = 8  # integration step [s]
+S_DRAG_G = 9  # drag acceleration at the end of the cycle [g]
+N_ST = 10
+
+
+@njit
+def observe(st, y, p, aero_table, dpert, peaks, obs):
+    """Write the scaled observation (see ``OBS_SPEC``) of state ``y`` into ``obs`` (clipped)."""
+    h, rho, vr, mach, aoa, cl, cd, vrx, vry, vrz = air_data(y, p, aero_table, dpert)
+    r = math.sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2])
+    hdot = (y[0] * vrx + y[1] * vry + y[2] * vrz) / r
+    s = hdot / vr if vr > 0.0 else 0.0
+    s = min(1.0, max(-1.0, s))
+    fpa_deg = math.asin(s) * 180.0 / math.pi
+    drag_g = cd * 0.5 * rho * vr * vr * p[P_AREA_M2] / (y[6] * G0_MS2)
+    st[S_DRAG_G] = drag_g
+    bank = st[S_BANK]
+    obs[0] = h / 1e5
+    obs[1] = vr / 7.5e3
+    obs[2] = fpa_deg / 10.0
+    obs[3] = math.cos(bank)
+    obs[4] = math.sin(bank)
+    obs[5] = drag_g / 5.0
+    obs[6] = peaks[0] / st[S_REF_HEAT]
+    obs[7] = peaks[1] / st[S_REF_LOAD]
+    obs[8] = (h - st[S_TARGET_M]) / 1e4
+    obs[9] = (vr - st[S_GATE_MS]) / 7.5e3
+    obs[10] = st[S_TARGET_M] / 1e5
+    obs[11] = (st[S_T] - st[S_T_INTERFACE]) / 1e3
+    obs[12] = hdot / 1e3
+    for i in range(obs.shape[0]):
+        v = obs[i]
+        if not (v >= OBS_LOW[i]):  # also catches NaN
+            v = OBS_LOW[i]
+        elif v > OBS_HIGH[i]:
+            v = OBS_HIGH[i]
+        obs[i] = v
+    return h, vr
+
+
+@njit
+def guidance_cycle(
+    st, y, bank_cmd_rad, t_end, events, p, aero_table, dpert, rec_t, rec_y, rec_b, peaks, obs
+):
+    """Fly one guidance cycle with bank command ``bank_cmd_rad`` until ``t_end`` or an event.
+
+    Updates ``st`` (time, bank), ``y`` (state), ``peaks`` and ``obs`` in place.
+
+    Returns:
+        (status, altitude_m, speed_rel_ms): status as :func:`propagate` returns it.
+    """
+    p[P_BANK0_RAD] = st[S_BANK]
+    p[P_BANK_CMD_RAD] = bank_cmd_rad
+    p[P_BANK_T0_S] = st[S_T]
+    rec_t[0] = st[S_T]
+    status, n = propagate(
+        METHOD_RK4, st[S_T], y, st[S_STEP], t_end, 1e-9, events, p, aero_table, dpert,
+        rec_t, rec_y, rec_b, 0, peaks,
+    )  # fmt: skip
+    k = n - 1
+    st[S_T] = rec_t[k]
+    st[S_BANK] = rec_b[k]
+    for i in range(y.shape[0]):
+        y[i] = rec_y[k, i]
+    h, vr = observe(st, y, p, aero_table, dpert, peaks, obs)
+    return status, h, vr

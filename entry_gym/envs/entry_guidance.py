@@ -1,0 +1,475 @@
+"""``EntryGuidance-v0``: bank-angle entry guidance over the deboost-plus-entry simulator."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from entry_gym.config import ConfigError, EnvConfig, load_config, validate
+from entry_gym.envs._kernels import (
+    N_OBS,
+    N_ST,
+    OBS_HIGH,
+    OBS_LOW,
+    OBS_SPEC,
+    S_BANK,
+    S_GATE_MS,
+    S_PERIOD,
+    S_REF_HEAT,
+    S_REF_LOAD,
+    S_STEP,
+    S_T,
+    S_T_INTERFACE,
+    S_TARGET_M,
+    guidance_cycle,
+    observe,
+)
+from entry_gym.envs.dispersions import sample_case, validate_case
+from entry_gym.metrics import CostWeights, episode_cost, heat_term, load_term
+from entry_gym.sim.constants import DEG, EARTH_ROTATION_RADS
+from entry_gym.sim.dynamics import (
+    EV_ALTITUDE_ABOVE,
+    EV_ALTITUDE_BELOW,
+    EV_SPEED_REL_BELOW,
+    N_STATE,
+    P_BANK_RATE_RADS,
+)
+from entry_gym.sim.earth import geodetic_from_ecef
+from entry_gym.sim.integrators import (
+    N_PEAKS,
+    PK_DRAG_LOAD_G,
+    PK_DYNAMIC_PRESSURE_PA,
+    PK_HEAT_FLUX_INDICATOR,
+    PK_HEAT_RATE_WM2,
+    STATUS_TIME_END,
+)
+from entry_gym.sim.mission import Dispersion, EntryState, fly_to_interface, vehicle_params
+
+_STATUS_OUTCOME = {0: "gate", 1: "floor", 2: "skip_out"}
+
+
+def _deep_update(base: dict, upd: dict) -> dict:
+    out = dict(base)
+    for k, v in upd.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = _deep_update(out[k], v)
+        else:
+            out[k] = v
+    return out
+
+
+def make_env_config(config: EnvConfig | str | Path | dict | None = None, **overrides) -> EnvConfig:
+    """Resolve an env config from a file/object/dict plus keyword overrides (validated).
+
+    Overrides are top-level keys of :class:`entry_gym.config.EnvConfig`; nested ones take dicts
+    (``reward={"w_miss": 2.0}``) that update only the keys given. ``dispersions`` and ``mission``
+    may also be paths to their YAML files.
+    """
+    if config is None:
+        cfg = EnvConfig()
+    elif isinstance(config, EnvConfig):
+        cfg = config
+    elif isinstance(config, dict):
+        cfg = validate(EnvConfig, config, "EntryGuidanceEnv(config=...)")
+    else:
+        cfg = load_config(config, "env")
+    if not overrides:
+        return cfg
+    data = cfg.model_dump()
+    for key in ("dispersions", "mission"):
+        v = overrides.get(key)
+        if isinstance(v, str | Path):
+            overrides[key] = load_config(v, key).model_dump()
+    unknown = sorted(set(overrides) - set(EnvConfig.model_fields))
+    if unknown:
+        raise ConfigError(
+            f"EntryGuidanceEnv: unknown argument(s) {unknown}; allowed: "
+            f"{', '.join(sorted(set(EnvConfig.model_fields) - {'kind'}))}"
+        )
+    return validate(EnvConfig, _deep_update(data, overrides), "EntryGuidanceEnv(...)")
+
+
+class EntryGuidanceEnv(gym.Env):
+    """Bank-angle guidance of a capsule entry, over the full deboost-plus-entry simulator.
+
+    ## Description
+    A 5 t crew capsule (L/D 0.2, seed report Table 2) is deboosted from a 400 km circular orbit
+    (51.6 deg) by a 165 m/s retrograde burn, coasts to the 120 km entry interface and flies the
+    atmosphere on its lift vector. The agent commands the bank angle once per guidance cycle;
+    the episode ends at the *gate*, when the air-relative speed falls to ``gate_speed_ms``
+    (default 1000 m/s, near drogue-deploy conditions), and the cost weighs the peak heat-flux
+    indicator rho V^3, the peak drag load and the miss of the gate altitude against
+    ``target_altitude_m`` (default 26 km). Physics: the simulator's compiled RK4 over J2
+    gravity, an oblate rotating Earth, the US Standard Atmosphere 1976 and the Mach table
+    (``entry_gym.sim``), with dispersions drawn at every reset.
+
+    Fixed-bank sweep from the nominal deboost (``python benchmarks/fixed_bank_sweep.py``):
+    the gate is reached at 28.2 km with lift up (bank 0), 27.6 km at 45 deg, 26.1 km at 75 deg,
+    24.4 km at 90 deg and 19.3 km with lift down: the seed's banks bracket the 26 km target.
+
+    ## Action Space
+    ``Box(-1, 1, shape=(1,), float32)``; values outside are clipped, NaN/inf raise ValueError.
+
+    | Num | Action        | Mapping                  | Unit |
+    |-----|---------------|--------------------------|------|
+    | 0   | bank command  | bank = 180 * a           | deg  |
+
+    Bank 0 is lift up, positive rolls the lift to the right. The vehicle follows the command
+    through the bank-rate limit ``bank_rate_limit_degs`` (default 20 deg/s; ``None`` for
+    instantaneous), linearly in the signed angle (a change from +170 to -170 deg rolls through
+    lift up).
+
+    ## Observation Space
+    ``Box(low, high, shape=(13,), float32)``; every entry is clipped to its bounds.
+
+    | Num | Quantity                          | Unit        | Scaling        | Bounds       |
+    |-----|-----------------------------------|-------------|----------------|--------------|
+    | 0   | altitude                          | m           | / 1e5          | [0, 1.5]     |
+    | 1   | air-relative speed                | m/s         | / 7500         | [0, 1.3]     |
+    | 2   | air-relative flight-path angle    | deg         | / 10           | [-9, 9]      |
+    | 3   | cos(bank)                         | -           | 1              | [-1, 1]      |
+    | 4   | sin(bank)                         | -           | 1              | [-1, 1]      |
+    | 5   | drag acceleration D/m             | g           | / 5            | [0, 20]      |
+    | 6   | running peak rho V^3              | kg/s^3      | / ref_heat     | [0, 50]      |
+    | 7   | running peak drag load            | g           | / ref_load_g   | [0, 50]      |
+    | 8   | altitude - target_altitude_m      | m           | / 1e4          | [-10, 15]    |
+    | 9   | speed - gate_speed_ms             | m/s         | / 7500         | [-1, 1.3]    |
+    | 10  | target_altitude_m                 | m           | / 1e5          | [0, 1]       |
+    | 11  | time since the interface          | s           | / 1000         | [0, 30]      |
+    | 12  | altitude rate                     | m/s         | / 1000         | [-10, 10]    |
+
+    ## Rewards
+    Episode cost (:func:`entry_gym.metrics.episode_cost`, the one definition)::
+
+        J = w_heat * peak(rho V^3) / ref_heat + w_load * peak(D/(m g0)) / ref_load_g
+          + w_miss * |h_gate - target_altitude_m| / ref_miss_m  (+ failure charge)
+
+    defaults w = 1, 1, 1; ref_heat = 2e8 kg/s^3 and ref_load_g = 3 g (about the nominal lift-up
+    peaks), ref_miss_m = 1000 m. The reward of a step is minus the increase of J during it: the
+    increases of the two running peaks, and the miss (or failure charge) at the last step. So
+    the undiscounted return equals -J exactly. ``info`` carries every step: ``cost`` (J so far),
+    ``heat``, ``load``, ``miss``, ``failure`` (the terms so far), ``outcome`` (None until the
+    end), ``time_s``, ``altitude_m``, ``speed_ms``, ``bank_deg``; and at the end:
+    ``peak_heat_flux_indicator``, ``peak_drag_load_g``, ``peak_dynamic_pressure_pa``,
+    ``peak_heat_rate_wm2`` (Sutton-Graves), ``heat_load_jm2``, ``abs_altitude_miss_m``,
+    ``gate`` (time, altitude, speed, flight-path angle, latitude, longitude) and ``J``.
+
+    ## Starting State
+    ``start="deboost"`` (default): reset flies the orbit, the deboost burn and the coast with
+    the episode's dispersions; the first observation is at the 120 km interface.
+    ``start="interface"``: from the ``interface`` state of the config (plus its dispersions).
+    Dispersions (``configs/dispersions/*.yaml``) are drawn from ``self.np_random`` at reset;
+    ``reset(options={"case": {...}})`` flies one fully specified case instead
+    (:mod:`entry_gym.envs.dispersions`).
+
+    ## Episode End
+    Termination: ``gate`` (speed down to ``gate_speed_ms``, located exactly inside the step);
+    ``floor`` (altitude below ``floor_altitude_m``, default 15 km, before the gate);
+    ``skip_out`` (climbing back above the interface). Truncation: ``timeout`` after
+    ``max_flight_time_s`` (default 1500 s) of flight. Every ending other than the gate is
+    charged the miss at ``failure_miss_m`` (>= the largest gate miss possible) plus
+    ``failure_charge`` (default 5), so no ending is cheaper than flying.
+
+    ## Arguments
+    ``gymnasium.make("entry_gym:EntryGuidance-v0", config=None, render_mode=None, **kw)``:
+    ``config`` is an :class:`~entry_gym.config.EnvConfig`, a dict or a YAML path
+    (``configs/env/entry_guidance.yaml``); keyword arguments override its keys:
+
+    | Argument               | Default        | Meaning                                      |
+    |------------------------|----------------|----------------------------------------------|
+    | start                  | "deboost"      | "deboost" or "interface"                     |
+    | mission                | seed ch. 6     | orbit, deboost, vehicle (mission config)     |
+    | interface              | 120 km state   | used when start="interface"                  |
+    | dispersions            | standard       | dispersion config (dict or YAML path)        |
+    | guidance_period_s      | 1.0            | seconds of flight per step                   |
+    | integration_step_s     | 1.0            | RK4 step inside a cycle                      |
+    | bank_rate_limit_degs   | 20.0           | bank-rate limit, None = instantaneous        |
+    | initial_bank_deg       | 0.0            | bank at the interface                        |
+    | gate_speed_ms          | 1000.0         | terminal gate speed                          |
+    | target_altitude_m      | 26000.0        | target gate altitude                         |
+    | floor_altitude_m       | 15000.0        | failure floor                                |
+    | max_flight_time_s      | 1500.0         | truncation time                              |
+    | reward                 | see Rewards    | w_*, ref_*, failure_miss_m, failure_charge   |
+
+    ## Version History
+    * v0: initial release.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        config: EnvConfig | str | Path | dict | None = None,
+        render_mode: str | None = None,
+        **overrides: Any,
+    ) -> None:
+        super().__init__()
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode={render_mode!r} must be None or 'rgb_array'")
+        self.render_mode = render_mode
+        self.config = make_env_config(config, **overrides)
+        c = self.config
+        self.weights = CostWeights.from_config(c.reward)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        self.observation_space = spaces.Box(OBS_LOW, OBS_HIGH, shape=(N_OBS,), dtype=np.float32)
+        self._mission = c.mission.to_sim()
+        self._vehicle = self._mission.vehicle
+        self._aero = self._vehicle.aero.as_array()
+        self._st = np.zeros(N_ST)
+        self._st[S_TARGET_M] = c.target_altitude_m
+        self._st[S_GATE_MS] = c.gate_speed_ms
+        self._st[S_REF_HEAT] = self.weights.ref_heat
+        self._st[S_REF_LOAD] = self.weights.ref_load_g
+        self._st[S_PERIOD] = c.guidance_period_s
+        self._st[S_STEP] = c.guidance_period_s / math.ceil(
+            c.guidance_period_s / c.integration_step_s - 1e-9
+        )
+        self._interface_altitude_m = (
+            c.interface.altitude_km * 1e3
+            if c.start == "interface"
+            else c.mission.entry.interface_altitude_km * 1e3
+        )
+        self._events = np.array(
+            [
+                (EV_SPEED_REL_BELOW, c.gate_speed_ms),
+                (EV_ALTITUDE_BELOW, c.floor_altitude_m),
+                (EV_ALTITUDE_ABOVE, self._interface_altitude_m + 1.0),
+            ]
+        )
+        nrec = int(math.ceil(c.guidance_period_s / self._st[S_STEP])) + 4
+        self._rec_t = np.empty(nrec)
+        self._rec_y = np.empty((nrec, N_STATE))
+        self._rec_b = np.empty(nrec)
+        self._y = np.zeros(N_STATE)
+        self._peaks = np.zeros(N_PEAKS)
+        self._obs = np.zeros(N_OBS, dtype=np.float32)
+        self._p = vehicle_params(self._vehicle)
+        self._dpert = np.zeros(31)
+        self._max_steps = int(math.ceil(c.max_flight_time_s / c.guidance_period_s)) + 2
+        self._hist = np.zeros((self._max_steps + 1, 4))  # t, altitude, speed, bank
+        self._n_hist = 0
+        self._done = True
+        self._cost = 0.0
+        self.case: dict | None = None
+        self.interface_state: EntryState | None = None
+
+    # ------------------------------------------------------------------ episode set-up
+    def _start_state(self, case: dict) -> EntryState:
+        c = self.config
+        disp = Dispersion(cl_scale=case["cl_scale"], cd_scale=case["cd_scale"],
+                          density_scale=case["density_scale"])  # fmt: skip
+        if c.start == "deboost":
+            spec = self._mission.with_(
+                deboost_delta_v_ms=self._mission.deboost_delta_v_ms
+                + case["deboost_delta_v_error_ms"],
+                deboost_pitch_deg=self._mission.deboost_pitch_deg + case["deboost_pitch_deg"],
+                deboost_yaw_deg=self._mission.deboost_yaw_deg + case["deboost_yaw_deg"],
+                vehicle=_replace_mass(self._vehicle, self._vehicle.mass_kg * case["mass_scale"]),
+                dispersion=disp,
+            )
+            res = fly_to_interface(spec)
+            if not res.reached_interface:
+                raise RuntimeError(
+                    "the dispersed deboost did not reach the interface: deboost_delta_v_ms="
+                    f"{spec.deboost_delta_v_ms}; reduce the delta-V dispersion"
+                )
+            return res.interface
+        itf = c.interface
+        return EntryState.from_interface(
+            altitude_m=itf.altitude_km * 1e3,
+            speed_ms=itf.speed_ms + case["interface_speed_error_ms"],
+            fpa_deg=itf.fpa_deg + case["interface_fpa_error_deg"],
+            heading_deg=itf.heading_deg,
+            latitude_deg=itf.latitude_deg,
+            longitude_deg=itf.longitude_deg,
+            relative=True,
+            mass_kg=itf.mass_kg * case["mass_scale"],
+        )
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        unknown = set(options) - {"case"}
+        if unknown:
+            raise ValueError(f"reset: unknown option(s) {sorted(unknown)}; allowed: ['case']")
+        if "case" in options and options["case"] is not None:
+            case = validate_case(options["case"], "reset(options={'case': ...})")
+        else:
+            case = sample_case(self.config.dispersions, self.np_random)
+        self.case = case
+        x0 = self._start_state(case)
+        self.interface_state = x0
+        disp = Dispersion(
+            cl_scale=case["cl_scale"],
+            cd_scale=case["cd_scale"],
+            density_scale=case["density_scale"],
+            density_perturbation=tuple(case["density_perturbation"]),
+        )
+        self._p = vehicle_params(self._vehicle, disp)
+        rate = self.config.bank_rate_limit_degs
+        self._p[P_BANK_RATE_RADS] = 0.0 if rate is None else rate * DEG
+        self._dpert = disp.perturbation_array()
+        self._y[:] = x0.as_array(self._vehicle.mass_kg)
+        self._peaks[:] = 0.0
+        st = self._st
+        st[S_T] = x0.time_s
+        st[S_T_INTERFACE] = x0.time_s
+        st[S_BANK] = self.config.initial_bank_deg * DEG
+        h, vr = observe(st, self._y, self._p, self._aero, self._dpert, self._peaks, self._obs)
+        self._n_hist = 0
+        self._record(h, vr)
+        self._done = False
+        self._cost = 0.0
+        self._heat = 0.0
+        self._load = 0.0
+        info = {"cost": 0.0, "heat": 0.0, "load": 0.0, "miss": 0.0, "failure": 0.0,
+                "outcome": None, "time_s": 0.0, "altitude_m": h, "speed_ms": vr,
+                "bank_deg": st[S_BANK] / DEG, "case": case}  # fmt: skip
+        return self._obs.copy(), info
+
+    def _record(self, h: float, vr: float) -> None:
+        i = self._n_hist
+        if i < self._hist.shape[0]:
+            st = self._st
+            self._hist[i, 0] = st[S_T] - st[S_T_INTERFACE]
+            self._hist[i, 1] = h
+            self._hist[i, 2] = vr
+            self._hist[i, 3] = st[S_BANK]
+            self._n_hist = i + 1
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, action):
+        if self._done:
+            raise gym.error.ResetNeeded(
+                "EntryGuidance-v0: step() called after the episode ended; call reset() first"
+            )
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape[0] != 1:
+            raise ValueError(f"action must have shape (1,), got {np.shape(action)}")
+        a0 = float(a[0])
+        if not math.isfinite(a0):
+            raise ValueError(
+                f"action holds a non-finite value ({a0}); expected a number in [-1, 1]"
+            )
+        a0 = min(1.0, max(-1.0, a0))
+        st = self._st
+        c = self.config
+        t_end = min(st[S_T] + st[S_PERIOD], st[S_T_INTERFACE] + c.max_flight_time_s)
+        status, h, vr = guidance_cycle(
+            st, self._y, a0 * math.pi, t_end, self._events, self._p, self._aero, self._dpert,
+            self._rec_t, self._rec_y, self._rec_b, self._peaks, self._obs,
+        )  # fmt: skip
+        self._record(h, vr)
+        w = self.weights
+        heat = heat_term(self._peaks[PK_HEAT_FLUX_INDICATOR], w)
+        load = load_term(self._peaks[PK_DRAG_LOAD_G], w)
+        terminated = status >= 0
+        truncated = (not terminated) and (st[S_T] - st[S_T_INTERFACE] >= c.max_flight_time_s - 1e-9)
+        miss = 0.0
+        failure = 0.0
+        outcome = None
+        if terminated or truncated:
+            outcome = _STATUS_OUTCOME[status] if terminated else "timeout"
+            terms = episode_cost(
+                self._peaks[PK_HEAT_FLUX_INDICATOR],
+                self._peaks[PK_DRAG_LOAD_G],
+                h if outcome == "gate" else None,
+                c.target_altitude_m,
+                outcome,
+                w,
+            )
+            miss, failure = terms["miss"], terms["failure"]
+            new_cost = terms["J"]
+        else:
+            new_cost = heat + load
+        if status < 0 and status != STATUS_TIME_END:
+            raise RuntimeError(f"integration failed with status {status}")
+        reward = -(new_cost - self._cost)
+        self._cost = new_cost
+        info = {"cost": new_cost, "heat": heat, "load": load, "miss": miss, "failure": failure,
+                "outcome": outcome, "time_s": st[S_T] - st[S_T_INTERFACE], "altitude_m": h,
+                "speed_ms": vr, "bank_deg": st[S_BANK] / DEG}  # fmt: skip
+        if outcome is not None:
+            self._done = True
+            info.update(self._final_info(outcome, h, vr, terms))
+        return self._obs.copy(), float(reward), bool(terminated), bool(truncated), info
+
+    def _final_info(self, outcome: str, h: float, vr: float, terms: dict) -> dict:
+        y = self._y
+        lat, lon_i, _ = geodetic_from_ecef(y[0], y[1], y[2])
+        lon = lon_i - EARTH_ROTATION_RADS * self._st[S_T]
+        fpa = float(self._obs[2]) * 10.0
+        return {
+            "J": terms["J"],
+            "abs_altitude_miss_m": terms["abs_altitude_miss_m"],
+            "peak_heat_flux_indicator": float(self._peaks[PK_HEAT_FLUX_INDICATOR]),
+            "peak_drag_load_g": float(self._peaks[PK_DRAG_LOAD_G]),
+            "peak_dynamic_pressure_pa": float(self._peaks[PK_DYNAMIC_PRESSURE_PA]),
+            "peak_heat_rate_wm2": float(self._peaks[PK_HEAT_RATE_WM2]),
+            "heat_load_jm2": float(y[7]),
+            "gate": {
+                "time_s": float(self._st[S_T] - self._st[S_T_INTERFACE]),
+                "altitude_m": float(h),
+                "speed_ms": float(vr),
+                "fpa_deg": fpa,
+                "latitude_deg": math.degrees(lat),
+                "longitude_deg": math.degrees(math.atan2(math.sin(lon), math.cos(lon))),
+            },
+        }
+
+    # ------------------------------------------------------------------ history, rendering
+    def history(self) -> dict[str, np.ndarray]:
+        """The episode so far, one row per guidance cycle: time since interface [s],
+        altitude [m], air-relative speed [m/s], bank [deg]."""
+        hst = self._hist[: self._n_hist]
+        return {
+            "time_s": hst[:, 0].copy(),
+            "altitude_m": hst[:, 1].copy(),
+            "speed_ms": hst[:, 2].copy(),
+            "bank_deg": np.degrees(hst[:, 3]),
+        }
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        hst = self.history()
+        c = self.config
+        fig, axes = plt.subplots(1, 2, figsize=(8, 3.2), dpi=80)
+        axes[0].plot(hst["speed_ms"] / 1e3, hst["altitude_m"] / 1e3, color="tab:green")
+        axes[0].axvline(c.gate_speed_ms / 1e3, color="k", ls="--", lw=0.8, label="gate")
+        axes[0].plot([c.gate_speed_ms / 1e3], [c.target_altitude_m / 1e3], "r*", ms=10,
+                     label="target")  # fmt: skip
+        axes[0].set_xlabel("air-relative speed [km/s]")
+        axes[0].set_ylabel("altitude [km]")
+        axes[0].invert_xaxis()
+        axes[0].legend(fontsize=7)
+        axes[1].plot(hst["time_s"], hst["bank_deg"], color="tab:purple")
+        axes[1].set_xlabel("time since interface [s]")
+        axes[1].set_ylabel("bank [deg]")
+        axes[1].set_ylim(-185, 185)
+        for ax in axes:
+            ax.grid(alpha=0.3)
+        fig.tight_layout()
+        fig.canvas.draw()
+        img = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+        plt.close(fig)
+        return img
+
+
+def _replace_mass(vehicle, mass_kg: float):
+    from dataclasses import replace
+
+    return replace(vehicle, mass_kg=mass_kg)
+
+
+OBSERVATION_TABLE = OBS_SPEC

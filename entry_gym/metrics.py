@@ -1,0 +1,123 @@
+"""The ONE definition of the episode cost J, used by the env reward and every evaluation table.
+
+    J = w_heat * peak(rho V^3) / ref_heat            heat-flux indicator (seed 2.3)
+      + w_load * peak(D / (m g0)) / ref_load_g       drag load (seed 5.9)
+      + w_miss * |h_gate - target_altitude| / ref_miss_m    altitude miss at the speed gate
+      + failure charge                               only for endings other than the gate
+
+An episode that does not reach the gate (``floor``: below the floor altitude before the gate;
+``skip_out``: back above the interface; ``timeout``: past the maximum flight time) is charged
+the miss term at ``failure_miss_m`` (validated to be at least the largest miss a gate crossing
+can have) plus ``failure_charge``, on top of the peaks it has accumulated: no ending is cheaper
+than flying to the gate.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+OUTCOMES = ("gate", "floor", "skip_out", "timeout")
+FAILED_OUTCOMES = ("floor", "skip_out", "timeout")
+
+
+@dataclass(frozen=True)
+class CostWeights:
+    """Weights and reference values of J (see module doc). Units: ref_heat [kg/s^3],
+    ref_load_g [g], ref_miss_m and failure_miss_m [m]."""
+
+    w_heat: float = 1.0
+    w_load: float = 1.0
+    w_miss: float = 1.0
+    ref_heat: float = 2.0e8
+    ref_load_g: float = 3.0
+    ref_miss_m: float = 1000.0
+    failure_miss_m: float = 100e3
+    failure_charge: float = 5.0
+
+    @classmethod
+    def from_config(cls, reward) -> CostWeights:
+        """From an :class:`entry_gym.config.RewardConfig` (or any object with the fields)."""
+        return cls(**{k: float(getattr(reward, k)) for k in cls.__dataclass_fields__})
+
+
+def heat_term(peak_heat_flux_indicator: float, w: CostWeights) -> float:
+    """w_heat * peak(rho V^3) / ref_heat."""
+    return w.w_heat * peak_heat_flux_indicator / w.ref_heat
+
+
+def load_term(peak_drag_load_g: float, w: CostWeights) -> float:
+    """w_load * peak drag load [g] / ref_load_g."""
+    return w.w_load * peak_drag_load_g / w.ref_load_g
+
+
+def miss_term(abs_altitude_miss_m: float, w: CostWeights) -> float:
+    """w_miss * |altitude miss| [m] / ref_miss_m."""
+    return w.w_miss * abs_altitude_miss_m / w.ref_miss_m
+
+
+def episode_cost(
+    peak_heat_flux_indicator: float,
+    peak_drag_load_g: float,
+    gate_altitude_m: float | None,
+    target_altitude_m: float,
+    outcome: str,
+    w: CostWeights,
+) -> dict[str, float]:
+    """Episode cost J and its named terms.
+
+    Args:
+        peak_heat_flux_indicator: [kg/s^3] peak rho V^3 over the flight.
+        peak_drag_load_g: [g] peak drag load.
+        gate_altitude_m: [m] altitude at the gate crossing (None if the gate was not reached).
+        target_altitude_m: [m] target gate altitude.
+        outcome: one of ``OUTCOMES``.
+        w: weights.
+
+    Returns:
+        dict with ``heat``, ``load``, ``miss``, ``failure``, ``J`` and ``abs_altitude_miss_m``.
+    """
+    if outcome not in OUTCOMES:
+        raise ValueError(f"outcome={outcome!r} must be one of {OUTCOMES}")
+    for name, v in (("peak_heat_flux_indicator", peak_heat_flux_indicator),
+                    ("peak_drag_load_g", peak_drag_load_g)):  # fmt: skip
+        if not (math.isfinite(v) and v >= 0.0):
+            raise ValueError(f"{name}={v} must be finite and >= 0")
+    h = heat_term(peak_heat_flux_indicator, w)
+    ld = load_term(peak_drag_load_g, w)
+    if outcome == "gate":
+        if gate_altitude_m is None or not math.isfinite(gate_altitude_m):
+            raise ValueError("a gate outcome needs a finite gate_altitude_m")
+        miss_m = abs(gate_altitude_m - target_altitude_m)
+        fail = 0.0
+    else:
+        miss_m = w.failure_miss_m
+        fail = w.failure_charge
+    m = miss_term(miss_m, w)
+    return {
+        "heat": h,
+        "load": ld,
+        "miss": m,
+        "failure": fail,
+        "J": h + ld + m + fail,
+        "abs_altitude_miss_m": miss_m,
+    }
+
+
+def cost_of_trajectory(traj, target_altitude_m: float, w: CostWeights) -> dict[str, float]:
+    """J of a :class:`entry_gym.sim.Trajectory` flown with ``gate_speed_ms`` set.
+
+    Maps the trajectory's outcome to the env's: ``gate`` -> gate, ``terminal_altitude`` (the
+    floor event) -> floor, ``skip_out`` -> skip_out, ``max_time`` -> timeout.
+    """
+    s = traj.summary()
+    outcome = {"gate": "gate", "terminal_altitude": "floor", "skip_out": "skip_out",
+               "max_time": "timeout"}[traj.outcome]  # fmt: skip
+    return episode_cost(
+        s["peak_heat_flux_indicator"],
+        s["peak_drag_load_g"],
+        s["final_altitude_m"] if outcome == "gate" else None,
+        target_altitude_m,
+        outcome,
+        w,
+    )
