@@ -194,6 +194,14 @@ def rhs(t, y, dydt, p, aero_table, density_perturbation):
             ru = rx * ux + ry * uy + rz * uz
             nx, ny, nz = rx - ru * ux, ry - ru * uy, rz - ru * uz
             nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+            if nn < 1e-9:
+                # vertical flight: the vertical plane is undefined; take the plane through
+                # the ECI z-axis (x-axis if v is along z) so bank 0 still has a direction
+                ax_z = 1.0 if abs(uz) < 0.9 else 0.0
+                ax_x = 1.0 - ax_z
+                d = ax_x * ux + ax_z * uz
+                nx, ny, nz = ax_x - d * ux, -d * uy, ax_z - d * uz
+                nn = math.sqrt(nx * nx + ny * ny + nz * nz)
             nx, ny, nz = nx / nn, ny / nn, nz / nn
             # right: Y_A = Z_A x X_A = -(n x u) = u x n
             ex = uy * nz - uz * ny

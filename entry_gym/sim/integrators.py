@@ -40,7 +40,7 @@ METHOD_NAMES = {"euler": METHOD_EULER, "rk4": METHOD_RK4, "dp54": METHOD_DP54}
 
 STATUS_TIME_END = -1
 STATUS_BUFFER_FULL = -2
-STATUS_NONFINITE = -3
+STATUS_NONFINITE = -3  # a non-finite state, or |r| > 1e10 m or |v| > 1e5 m/s (diverged)
 
 # Peak slots (array of length N_PEAKS, updated in place by ``propagate``).
 PK_HEAT_FLUX_INDICATOR = 0  # max rho V_rel^3 [kg/s^3]
@@ -262,13 +262,14 @@ def propagate(
         gprev[j] = event_function(events[j, 0], events[j, 1], y)
     atol_pos = rtol * 1e7
     atol_vel = rtol * 1e4
+    t_tol = 1e-9 * max(1.0, abs(t_end))  # relative: no sliver of a last step from rounding
     while True:
-        if t >= t_end - 1e-12:
+        if t >= t_end - t_tol:
             return STATUS_TIME_END, k + 1
         if k + 1 >= cap:
             return STATUS_BUFFER_FULL, k + 1
         hs = h
-        if t + hs > t_end:
+        if t + hs > t_end - t_tol:
             hs = t_end - t
         step(method, t, y, hs, yn, work, p, aero_table, dpert)
         if method == METHOD_DP54:
@@ -283,6 +284,11 @@ def propagate(
         for i in range(n):
             if not math.isfinite(yn[i]):
                 return STATUS_NONFINITE, k + 1
+        # a diverging (unstable) integration is reported like a non-finite one
+        if yn[0] * yn[0] + yn[1] * yn[1] + yn[2] * yn[2] > 1e20 or (
+            yn[3] * yn[3] + yn[4] * yn[4] + yn[5] * yn[5] > 1e10
+        ):
+            return STATUS_NONFINITE, k + 1
         # events
         fired = -1
         s_best = hs

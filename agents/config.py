@@ -1,0 +1,90 @@
+"""Training configuration (``kind: train``), validated like every other config.
+
+A training config refers to an env config file (never the other way round) and to a frozen case
+file for the periodic evaluation; both paths are relative to the training config's file.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field
+
+from entry_gym.config import EnvConfig, _Model, _rng, load_config, read_yaml, register_kind
+
+
+class NormalizeConfig(_Model):
+    """VecNormalize settings (running mean/std of observations and of the discounted return)."""
+
+    obs: bool = True
+    reward: bool = True
+    clip_obs: float = _rng(0, 1e3, lo_open=True, default=10.0)
+    clip_reward: float = _rng(0, 1e3, lo_open=True, default=10.0)
+
+
+class PPOConfig(_Model):
+    """stable-baselines3 PPO hyperparameters (names as in ``PPO(...)``)."""
+
+    learning_rate: float = _rng(0, 1, lo_open=True, default=3e-4)
+    n_steps: int = _rng(8, 100000, default=256)
+    batch_size: int = _rng(8, 1000000, default=512)
+    n_epochs: int = _rng(1, 100, default=10)
+    gamma: float = _rng(0, 1, default=0.999)
+    gae_lambda: float = _rng(0, 1, default=0.95)
+    clip_range: float = _rng(0, 1, lo_open=True, default=0.2)
+    ent_coef: float = _rng(0, 1, default=0.0)
+    vf_coef: float = _rng(0, 10, default=0.5)
+    max_grad_norm: float = _rng(0, 100, lo_open=True, default=0.5)
+    target_kl: float | None = _rng(0, 10, lo_open=True, default=None)
+    net_arch: list[int] = Field(default_factory=lambda: [64, 64])
+    activation: Literal["tanh", "relu"] = "tanh"
+    log_std_init: float = _rng(-5, 2, default=-0.5)
+    ortho_init: bool = True
+
+
+class EvalConfig(_Model):
+    """Periodic evaluation on a frozen dispersed case set; keeps the best model."""
+
+    cases: str = "../../agents/cases/dispersed_200.json"
+    n_cases: int = _rng(1, 100000, default=50)
+    every_timesteps: int = _rng(1, 10**9, default=100000)
+
+
+class TrainConfig(_Model):
+    kind: Literal["train"] = "train"
+    name: str = "ppo_entry"
+    algo: Literal["ppo"] = "ppo"
+    env: EnvConfig = EnvConfig()
+    env_file: str | None = None
+    n_envs: int = _rng(1, 256, default=8)
+    n_timesteps: int = _rng(1, 10**10, default=2_000_000)
+    seed: int = _rng(0, 2**31 - 1, default=0)
+    torch_threads: int = _rng(1, 64, default=1)
+    normalize: NormalizeConfig = NormalizeConfig()
+    ppo: PPOConfig = PPOConfig()
+    eval: EvalConfig = EvalConfig()
+    eval_cases_path: str | None = None
+    checkpoint_every_timesteps: int = _rng(1, 10**9, default=100000)
+
+    @classmethod
+    def resolve_references(cls, data: dict, path: Path) -> dict:
+        """Load ``env:`` given as a file path; make the eval case path absolute."""
+        data = dict(data)
+        if isinstance(data.get("env"), str):
+            env_path = (path.parent / data["env"]).resolve()
+            data["env_file"] = str(env_path)
+            data["env"] = load_config(env_path, "env").model_dump()
+        ev = data.get("eval")
+        if isinstance(ev, dict) and isinstance(ev.get("cases"), str):
+            data["eval_cases_path"] = str((path.parent / ev["cases"]).resolve())
+        return data
+
+
+register_kind("train", TrainConfig)
+
+
+def load_train_config(path: str | Path) -> TrainConfig:
+    """Load a ``kind: train`` YAML file."""
+    read_yaml(path)  # clear error for a missing file / bad YAML first
+    return load_config(path, "train")

@@ -1,0 +1,312 @@
+"""Monte Carlo evaluation: every policy flies the same frozen cases (paired comparison).
+
+Writes ``episodes.csv`` (one row per policy and case: the case's values, the outcome, J and its
+terms, the peaks, the gate state), ``summary.json`` and ``summary.md`` (mean, median, p95 of J
+and of each term per policy; outcome counts; paired differences of J against the best fixed
+bank with a bootstrap 95 % confidence interval), and the figures ``corridors.png`` (altitude
+against speed), ``bank_histories.png`` and ``distributions.png``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from entry_gym.envs.dispersions import SCALAR_KEYS
+from entry_gym.metrics import OUTCOMES
+
+METRICS = (
+    ("J", "-"),
+    ("peak_heat_flux_indicator", "kg/s^3"),
+    ("peak_drag_load_g", "g"),
+    ("abs_altitude_miss_m", "m"),
+    ("peak_heat_rate_wm2", "W/m^2"),
+    ("heat_load_jm2", "J/m^2"),
+)
+TERM_KEYS = ("heat", "load", "miss", "failure")
+
+
+def _row(info: dict, ret: float, n: int) -> dict:
+    """The per-episode record of a finished episode's final ``info``."""
+    row = {
+        "outcome": info["outcome"],
+        "J": info["J"],
+        "return": ret,
+        **{k: info[k] for k in TERM_KEYS},
+        "peak_heat_flux_indicator": info["peak_heat_flux_indicator"],
+        "peak_drag_load_g": info["peak_drag_load_g"],
+        "abs_altitude_miss_m": info["abs_altitude_miss_m"],
+        "peak_heat_rate_wm2": info["peak_heat_rate_wm2"],
+        "peak_dynamic_pressure_pa": info["peak_dynamic_pressure_pa"],
+        "heat_load_jm2": info["heat_load_jm2"],
+        "gate_time_s": info["gate"]["time_s"],
+        "gate_altitude_m": info["gate"]["altitude_m"],
+        "gate_speed_ms": info["gate"]["speed_ms"],
+        "gate_fpa_deg": info["gate"]["fpa_deg"],
+        "n_steps": n,
+    }
+    return row
+
+
+def run_episode(env, policy, case: dict) -> tuple[dict, dict]:
+    """Fly one case with one policy; returns (row, history)."""
+    obs, info = env.reset(options={"case": case})
+    hook = getattr(policy, "reset_episode", None)
+    if hook is not None:
+        hook(env.unwrapped)
+    state = None
+    start = np.ones((1,), dtype=bool)
+    ret = 0.0
+    n = 0
+    while True:
+        action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
+        start = np.zeros((1,), dtype=bool)
+        obs, reward, term, trunc, info = env.step(action)
+        ret += reward
+        n += 1
+        if term or trunc:
+            break
+    return _row(info, ret, n), env.unwrapped.history()
+
+
+def _stats(values: np.ndarray) -> dict[str, float]:
+    v = np.asarray(values, dtype=float)
+    return {
+        "mean": float(np.mean(v)),
+        "median": float(np.median(v)),
+        "p95": float(np.percentile(v, 95)),
+        "min": float(np.min(v)),
+        "max": float(np.max(v)),
+    }
+
+
+def paired_bootstrap(diff: np.ndarray, seed: int = 0, n_resamples: int = 10000) -> dict:
+    """Mean of paired differences and its bootstrap 95 % CI (BCa; percentile if degenerate)."""
+    from scipy.stats import bootstrap
+
+    d = np.asarray(diff, dtype=float)
+    out = {"mean": float(np.mean(d)), "n": int(d.size)}
+    if d.size < 2 or np.allclose(d, d[0]):
+        out["ci95"] = [float(np.mean(d)), float(np.mean(d))]
+        return out
+    rng = np.random.default_rng(seed)
+    try:
+        res = bootstrap((d,), np.mean, confidence_level=0.95, n_resamples=n_resamples,
+                        method="BCa", rng=rng)  # fmt: skip
+    except TypeError:  # older scipy: random_state
+        res = bootstrap((d,), np.mean, confidence_level=0.95, n_resamples=n_resamples,
+                        method="BCa", random_state=rng)  # fmt: skip
+    lo, hi = float(res.confidence_interval.low), float(res.confidence_interval.high)
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        res = bootstrap((d,), np.mean, confidence_level=0.95, n_resamples=n_resamples,
+                        method="percentile", rng=np.random.default_rng(seed))  # fmt: skip
+        lo, hi = float(res.confidence_interval.low), float(res.confidence_interval.high)
+    out["ci95"] = [lo, hi]
+    return out
+
+
+def summarize(rows_by_policy: dict[str, list[dict]]) -> dict[str, Any]:
+    """Per-policy statistics and paired differences against the best fixed bank."""
+    summary: dict[str, Any] = {}
+    for spec, rows in rows_by_policy.items():
+        entry: dict[str, Any] = {}
+        for key, _ in METRICS:
+            entry[key] = _stats(np.array([r[key] for r in rows]))
+        for key in TERM_KEYS:
+            entry[f"term_{key}"] = _stats(np.array([r[key] for r in rows]))
+        counts = {o: 0 for o in OUTCOMES}
+        for r in rows:
+            counts[r["outcome"]] += 1
+        entry["outcomes"] = counts
+        entry["failed"] = sum(v for k, v in counts.items() if k != "gate")
+        entry["n_cases"] = len(rows)
+        summary[spec] = entry
+    fixed = [s for s in rows_by_policy if s.startswith("fixed:")]
+    if fixed:
+        best = min(fixed, key=lambda s: summary[s]["J"]["mean"])
+        base = np.array([r["J"] for r in rows_by_policy[best]])
+        for spec, rows in rows_by_policy.items():
+            j = np.array([r["J"] for r in rows])
+            d = paired_bootstrap(j - base)
+            d["baseline"] = best
+            d["relative_mean"] = float(np.mean(j - base) / np.mean(base))
+            summary[spec]["paired_J_vs_best_fixed"] = d
+    return summary
+
+
+def summary_markdown(summary: dict[str, Any], title: str = "") -> str:
+    """The comparison table as Markdown."""
+    lines = [f"# {title or 'Evaluation'}", ""]
+    specs = list(summary)
+    n = summary[specs[0]]["n_cases"] if specs else 0
+    lines.append(f"{n} cases per policy, every policy on the same cases.\n")
+    hdr = ("| policy | J mean | J median | J p95 | peak rhoV^3 mean [1e8] | peak load mean [g] "
+           "| abs miss mean [m] | abs miss p95 [m] | peak q_SG mean [W/cm^2] | heat load mean "
+           "[MJ/m^2] | gate | floor | skip | timeout |")  # fmt: skip
+    lines.append(hdr)
+    lines.append("|" + "---|" * 14)
+    for s in specs:
+        e = summary[s]
+        o = e["outcomes"]
+        lines.append(
+            f"| {s} | {e['J']['mean']:.3f} | {e['J']['median']:.3f} | {e['J']['p95']:.3f} "
+            f"| {e['peak_heat_flux_indicator']['mean'] / 1e8:.3f} "
+            f"| {e['peak_drag_load_g']['mean']:.2f} | {e['abs_altitude_miss_m']['mean']:.0f} "
+            f"| {e['abs_altitude_miss_m']['p95']:.0f} | {e['peak_heat_rate_wm2']['mean'] / 1e4:.1f} "
+            f"| {e['heat_load_jm2']['mean'] / 1e6:.1f} | {o['gate']} | {o['floor']} "
+            f"| {o['skip_out']} | {o['timeout']} |"
+        )
+    if any("paired_J_vs_best_fixed" in summary[s] for s in specs):
+        base = summary[specs[0]].get("paired_J_vs_best_fixed", {}).get("baseline")
+        lines += ["", f"Paired difference of J against the best fixed bank ({base}); negative is "
+                  "better. 95 % bootstrap (BCa) interval over the cases.", "",
+                  "| policy | mean dJ | 95 % CI | relative |", "|---|---|---|---|"]  # fmt: skip
+        for s in specs:
+            d = summary[s]["paired_J_vs_best_fixed"]
+            lines.append(f"| {s} | {d['mean']:+.4f} | [{d['ci95'][0]:+.4f}, {d['ci95'][1]:+.4f}] "
+                         f"| {100 * d['relative_mean']:+.1f} % |")  # fmt: skip
+    return "\n".join(lines) + "\n"
+
+
+def write_episodes_csv(path: Path, rows_by_policy: dict[str, list[dict]], cases: list[dict]):
+    keys = None
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        for spec, rows in rows_by_policy.items():
+            for i, (row, case) in enumerate(zip(rows, cases, strict=True)):
+                if keys is None:
+                    keys = list(row)
+                    w.writerow(["policy", "case_index", *SCALAR_KEYS, "density_perturbation",
+                                *keys])  # fmt: skip
+                w.writerow([spec, i, *[case[k] for k in SCALAR_KEYS],
+                            json.dumps(case["density_perturbation"]),
+                            *[row[k] for k in keys]])  # fmt: skip
+
+
+def plot_evaluation(out: Path, histories: dict[str, list[dict]], rows: dict[str, list[dict]],
+                    env_config) -> list[Path]:  # fmt: skip
+    """Corridors, bank histories and distributions of J and each term per policy."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    specs = list(histories)
+    colours = plt.cm.tab10(np.linspace(0, 1, 10))
+    paths = []
+    fig, ax = plt.subplots(figsize=(9, 6))
+    for k, s in enumerate(specs):
+        for j, h in enumerate(histories[s][:60]):
+            ax.plot(h["speed_ms"] / 1e3, h["altitude_m"] / 1e3, color=colours[k % 10], lw=0.6,
+                    alpha=0.5, label=s if j == 0 else None)  # fmt: skip
+    ax.axvline(env_config.gate_speed_ms / 1e3, color="k", ls="--", lw=0.8)
+    ax.plot([env_config.gate_speed_ms / 1e3], [env_config.target_altitude_m / 1e3], "r*", ms=14,
+            label="target at gate")  # fmt: skip
+    ax.set_xlabel("air-relative speed [km/s]")
+    ax.set_ylabel("altitude [km]")
+    ax.invert_xaxis()
+    ax.grid(alpha=0.3)
+    ax.legend()
+    ax.set_title("altitude-speed corridors (first 60 cases per policy)")
+    fig.tight_layout()
+    p = out / "corridors.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    paths.append(p)
+
+    fig, ax = plt.subplots(figsize=(9, 5))
+    for k, s in enumerate(specs):
+        for j, h in enumerate(histories[s][:30]):
+            ax.plot(h["time_s"], h["bank_deg"], color=colours[k % 10], lw=0.6, alpha=0.6,
+                    label=s if j == 0 else None)  # fmt: skip
+    ax.set_xlabel("time since entry interface [s]")
+    ax.set_ylabel("bank angle [deg]")
+    ax.set_ylim(-185, 185)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    ax.set_title("bank histories (first 30 cases per policy)")
+    fig.tight_layout()
+    p = out / "bank_histories.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    paths.append(p)
+
+    panels = [("J", 1.0, "J [-]"), ("peak_heat_flux_indicator", 1e-8, "peak rho V^3 [1e8 kg/s^3]"),
+              ("peak_drag_load_g", 1.0, "peak drag load [g]"),
+              ("abs_altitude_miss_m", 1e-3, "|altitude miss| [km]")]  # fmt: skip
+    fig, axes = plt.subplots(2, 2, figsize=(11, 8))
+    for ax, (key, sc, lab) in zip(axes.flat, panels, strict=True):
+        data = [np.array([r[key] for r in rows[s]]) * sc for s in specs]
+        ax.boxplot(data, showfliers=True)
+        ax.set_xticks(range(1, len(specs) + 1), [s.split("/")[-1] for s in specs], rotation=20,
+                      fontsize=8)  # fmt: skip
+        ax.set_ylabel(lab)
+        ax.grid(alpha=0.3, axis="y")
+    fig.suptitle("distributions over the cases")
+    fig.tight_layout()
+    p = out / "distributions.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    paths.append(p)
+    return paths
+
+
+def fly_cases(policy, env_config, cases: list[dict]) -> tuple[list[dict], list[dict]]:
+    """Fly every case with ``policy``; returns (rows, histories) in case order.
+
+    Policies that act on a batch (fixed banks, networks) fly all cases in lockstep with one
+    ``predict`` call per guidance cycle; policies bound to an env (``needs_env``, the
+    predictor-corrector) fly them one by one.
+    """
+    from entry_gym.envs import EntryGuidanceEnv
+
+    if getattr(policy, "needs_env", False):
+        env = EntryGuidanceEnv(env_config)
+        out = [run_episode(env, policy, c) for c in cases]
+        return [r for r, _ in out], [h for _, h in out]
+    envs = [EntryGuidanceEnv(env_config) for _ in cases]
+    obs = np.stack([e.reset(options={"case": c})[0] for e, c in zip(envs, cases, strict=True)])
+    active = np.ones(len(cases), dtype=bool)
+    rows: list[dict | None] = [None] * len(cases)
+    rets = np.zeros(len(cases))
+    nsteps = np.zeros(len(cases), dtype=int)
+    while active.any():
+        idx = np.flatnonzero(active)
+        actions, _ = policy.predict(obs[idx], deterministic=True)
+        for k, i in enumerate(idx):
+            o, r, term, trunc, info = envs[i].step(actions[k])
+            obs[i] = o
+            rets[i] += r
+            nsteps[i] += 1
+            if term or trunc:
+                active[i] = False
+                rows[i] = _row(info, rets[i], int(nsteps[i]))
+    return [r for r in rows if r is not None], [e.history() for e in envs]
+
+
+def evaluate_policies(specs: list[str], cases: list[dict], env_config, out_dir: str | Path,
+                      progress: bool = True, plots: bool = True) -> dict[str, Any]:  # fmt: skip
+    """Fly every case with every policy and write the tables and figures to ``out_dir``."""
+    from tqdm.auto import tqdm
+
+    from agents.policies import make_policy
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    policies = {s: make_policy(s, env_config) for s in specs}  # fails early on a bad spec
+    rows: dict[str, list[dict]] = {}
+    hist: dict[str, list[dict]] = {}
+    for s, pol in tqdm(policies.items(), desc="evaluate", unit="policy", disable=not progress):
+        rows[s], hist[s] = fly_cases(pol, env_config, cases)
+    summary = summarize(rows)
+    write_episodes_csv(out / "episodes.csv", rows, cases)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    (out / "summary.md").write_text(summary_markdown(summary))
+    if plots:
+        plot_evaluation(out, hist, rows, env_config)
+    return summary

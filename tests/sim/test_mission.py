@@ -1,0 +1,151 @@
+"""End-to-end mission (seed ch. 6): interface conditions, accuracy, input validation, NaN.
+
+References: the impulsive vis-viva perigee and interface flight-path angle of a 165 m/s retro
+burn from a 400 km circular orbit (computed here); a DP54 rtol 1e-11 reference run; the
+constant-flow propellant mass mdot * burn time.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from entry_gym.sim import (
+    AeroTable,
+    EntryState,
+    Integrator,
+    MissionSpec,
+    SimulationError,
+    Vehicle,
+    deboost_impulsive,
+    simulate_entry,
+    simulate_mission,
+)
+from entry_gym.sim.constants import EARTH_EQUATORIAL_RADIUS_M as RE
+from entry_gym.sim.constants import EARTH_MU_M3S2 as MU
+
+SUMMARY_KEYS = {
+    "outcome", "duration_s", "entry_duration_s", "peak_drag_load_g",
+    "peak_dynamic_pressure_pa", "peak_heat_flux_indicator", "peak_heat_rate_wm2",
+    "heat_load_jm2", "downrange_km", "crossrange_km", "final_altitude_m", "final_speed_ms",
+    "final_speed_inertial_ms", "final_fpa_deg", "final_latitude_deg", "final_longitude_deg",
+    "final_mass_kg", "n_samples",
+}  # fmt: skip
+MISSION_KEYS = SUMMARY_KEYS | {"entry_interface", "deboost"}
+INTERFACE_KEYS = {
+    "time_s", "speed_inertial_ms", "fpa_inertial_deg", "speed_relative_ms", "fpa_relative_deg",
+    "heading_relative_deg", "latitude_deg", "longitude_deg", "altitude_m", "mass_kg",
+}  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def nominal():
+    return simulate_mission(MissionSpec())
+
+
+def test_interface_fpa_matches_impulsive_prediction(nominal):
+    """Vis-viva: 165 m/s retro from 400 km gives perigee -153.5 km and FPA -2.440 deg at 120 km;
+    the simulated finite (212 s) burn with J2 and the oblate Earth gives -2.448 deg."""
+    r_c = RE + 400e3
+    v_a = math.sqrt(MU / r_c) - 165.0
+    a = 1.0 / (2.0 / r_c - v_a * v_a / MU)
+    perigee_alt = 2.0 * a - r_c - RE
+    dv, fpa_pred = deboost_impulsive(400e3, perigee_alt)
+    assert dv == pytest.approx(165.0, rel=1e-9)
+    s = nominal.summary()
+    fpa_sim = s["entry_interface"]["fpa_inertial_deg"]
+    print(f"perigee {perigee_alt / 1e3:.1f} km, interface FPA impulsive {fpa_pred:.4f} deg, "
+          f"simulated {fpa_sim:.4f} deg")  # fmt: skip
+    assert fpa_sim == pytest.approx(fpa_pred, abs=0.15)
+    assert s["entry_interface"]["altitude_m"] == pytest.approx(120e3, abs=1e-6)
+
+
+def test_summary_keys_and_consistency(nominal):
+    s = nominal.summary()
+    assert set(s) == MISSION_KEYS
+    assert set(s["entry_interface"]) == INTERFACE_KEYS
+    assert set(s["deboost"]) == {"start_s", "end_s", "propellant_kg"}
+    assert s["outcome"] == "terminal_altitude"
+    assert s["final_altitude_m"] == pytest.approx(7000.0, abs=1e-6)
+    assert s["n_samples"] == len(nominal)
+    spec = MissionSpec()
+    mdot = spec.vehicle.mass_flow_kgs
+    burn_s = s["deboost"]["end_s"] - s["deboost"]["start_s"]
+    assert s["deboost"]["start_s"] == pytest.approx(spec.deboost_start_s)
+    assert s["deboost"]["propellant_kg"] == pytest.approx(mdot * burn_s, rel=1e-9)
+    # rocket equation: 5280 kg * (1 - exp(-165 / (300 g0))) = 287.975 kg
+    assert s["deboost"]["propellant_kg"] == pytest.approx(
+        5280.0 * (1 - math.exp(-165.0 / (300.0 * 9.80665))), rel=1e-9
+    )
+    assert s["final_mass_kg"] == pytest.approx(5280.0 - s["deboost"]["propellant_kg"], rel=1e-12)
+    # every column of the record is finite after the interface
+    cols = nominal.columns()
+    for name, (_, arr) in cols.items():
+        assert np.all(np.isfinite(arr[nominal.entry_index :])), name
+
+
+def test_entry_summary_keys():
+    x0 = EntryState.from_interface(altitude_m=120e3, speed_ms=7600.0, fpa_deg=-2.0,
+                                   heading_deg=90.0)  # fmt: skip
+    s = simulate_entry(x0, bank_deg=15.0).summary()
+    assert set(s) == SUMMARY_KEYS
+
+
+def test_terminal_position_rk4_default_vs_dp54_reference(nominal):
+    """Default settings (RK4 0.5 s entry, 10 s orbit, 2 s burn) end within 10 m of DP54 rtol
+    1e-11 (measured 0.05 m)."""
+    ref = simulate_mission(MissionSpec(integrator=Integrator(method="dp54", rtol=1e-11)))
+    d = float(np.linalg.norm(nominal.states[-1, :3] - ref.states[-1, :3]))
+    print(f"terminal position RK4 default vs DP54 1e-11: {d:.3f} m")
+    assert d < 10.0
+    assert ref.outcome == nominal.outcome == "terminal_altitude"
+
+
+@pytest.mark.parametrize(
+    ("make", "field"),
+    [
+        (lambda: Vehicle(mass_kg=-1.0), "mass_kg"),
+        (lambda: Vehicle(mass_kg=float("nan")), "mass_kg"),
+        (lambda: Vehicle(reference_area_m2=0.0), "reference_area_m2"),
+        (lambda: AeroTable(cd=(0.0, 1.25)), "cd"),
+        (lambda: AeroTable(cd=(-1.0, 1.25)), "cd"),
+        (lambda: EntryState.from_interface(-100.0, 7600.0, -2.0, 90.0), "altitude_m"),
+        (lambda: EntryState.from_interface(120e3, float("nan"), -2.0, 90.0), "speed_ms"),
+        (lambda: EntryState.from_interface(120e3, 7600.0, -95.0, 90.0), "fpa_deg"),
+        (lambda: Integrator(method="rk5"), "method"),
+        (lambda: Integrator(entry_step_s=0.0), "entry_step_s"),
+        (lambda: MissionSpec(orbit_altitude_m=100e3), "orbit_altitude_m"),
+        (lambda: MissionSpec(deboost_delta_v_ms=-5.0), "deboost_delta_v_ms"),
+    ],
+)
+def test_bad_inputs_name_the_field(make, field):
+    with pytest.raises(ValueError, match=field):
+        make()
+
+
+def test_entry_start_below_terminal_altitude_raises():
+    x0 = EntryState.from_interface(5e3, 300.0, -10.0, 90.0)
+    with pytest.raises(ValueError, match="terminal_altitude_m"):
+        simulate_entry(x0)
+
+
+def test_insufficient_deboost_raises_simulation_error():
+    """5 m/s puts the perigee at ~383 km, far above 120 km: no interface within max_coast_s."""
+    with pytest.raises(SimulationError, match="did not reach the interface"):
+        simulate_mission(MissionSpec(deboost_delta_v_ms=5.0, max_coast_s=3000.0))
+
+
+def test_vertical_polar_descent_flies():
+    r = RE + 120e3  # on the polar axis, 141 km above the pole
+    x0 = EntryState(0.0, (0.0, 0.0, r), (0.0, 0.0, -3000.0))
+    tr = simulate_entry(x0)
+    assert tr.outcome == "terminal_altitude"
+
+
+def test_unstable_absurd_vehicle_raises():
+    x0 = EntryState.from_interface(120e3, 7600.0, -2.0, 90.0)
+    with pytest.raises(SimulationError):
+        simulate_entry(x0, vehicle=Vehicle(mass_kg=1e-6, reference_area_m2=1e3),
+                       integrator=Integrator(method="rk4", entry_step_s=5.0))  # fmt: skip

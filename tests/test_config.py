@@ -1,0 +1,128 @@
+"""Config loading: every shipped mission/vehicle file loads; bad files give precise messages.
+
+Each error message must name the file, the key, the offending value and the allowed range
+(where the key has one).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from entry_gym.config import ConfigError, load_config
+from entry_gym.sim import MissionSpec, Vehicle
+
+ROOT = Path(__file__).resolve().parents[1]
+MISSION_FILES = sorted((ROOT / "configs" / "mission").glob("*.yaml"))
+VEHICLE_FILES = sorted((ROOT / "configs" / "vehicle").glob("*.yaml"))
+
+
+def test_config_folders_are_not_empty():
+    assert len(MISSION_FILES) >= 2 and len(VEHICLE_FILES) >= 1
+
+
+@pytest.mark.parametrize("path", MISSION_FILES, ids=lambda p: p.name)
+def test_every_mission_file_loads(path):
+    cfg = load_config(path)
+    assert cfg.kind == "mission"
+    spec = cfg.to_sim()
+    assert isinstance(spec, MissionSpec)
+    assert spec.orbit_altitude_m == pytest.approx(cfg.orbit.altitude_km * 1e3)
+    assert spec.interface_altitude_m == pytest.approx(cfg.entry.interface_altitude_km * 1e3)
+    assert spec.vehicle.mass_kg == pytest.approx(cfg.initial_mass_kg)
+
+
+@pytest.mark.parametrize("path", VEHICLE_FILES, ids=lambda p: p.name)
+def test_every_vehicle_file_loads(path):
+    cfg = load_config(path)
+    assert cfg.kind == "vehicle"
+    veh = cfg.to_sim()
+    assert isinstance(veh, Vehicle)
+    assert veh.mass_kg == pytest.approx(cfg.mass_kg)
+
+
+def test_mission_vehicle_reference_is_resolved():
+    cfg = load_config(ROOT / "configs" / "mission" / "leo400_deboost165.yaml")
+    spec = cfg.to_sim()
+    # capsule.yaml: 3.1 m diameter -> 7.548 m^2; seed Table 2 aero; mass from the mission
+    assert spec.vehicle.reference_area_m2 == pytest.approx(math.pi * 1.55**2, abs=1e-3)
+    assert spec.vehicle.aero.cd == (1.25, 1.25)
+    assert spec.vehicle.mass_kg == 5280.0
+    assert spec.deboost_delta_v_ms == 165.0
+
+
+def _write(tmp_path: Path, name: str, text: str) -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def _message(path: Path) -> str:
+    with pytest.raises(ConfigError) as info:
+        load_config(path)
+    msg = str(info.value)
+    assert str(path) in msg, msg
+    return msg
+
+
+def test_unknown_key(tmp_path):
+    msg = _message(_write(tmp_path, "unk.yaml", "kind: mission\norbitt: {altitude_km: 400}\n"))
+    assert "unknown key 'orbitt'" in msg
+    assert "orbit" in msg.split("allowed keys")[1]  # lists the valid keys
+
+
+def test_unknown_nested_key(tmp_path):
+    msg = _message(_write(tmp_path, "unk2.yaml", "kind: mission\norbit: {altitude: 400}\n"))
+    assert "orbit.altitude" in msg and "altitude_km" in msg
+
+
+def test_negative_mass(tmp_path):
+    msg = _message(_write(tmp_path, "neg.yaml", "kind: vehicle\nmass_kg: -5.0\n"))
+    assert "mass_kg" in msg and "-5.0" in msg and "(0, 100000.0] kg" in msg
+
+
+def test_nan_value(tmp_path):
+    msg = _message(_write(tmp_path, "nan.yaml", "kind: vehicle\nmass_kg: .nan\n"))
+    assert "mass_kg" in msg and "nan" in msg and "finite" in msg and "(0, 100000.0] kg" in msg
+
+
+def test_wrong_type(tmp_path):
+    msg = _message(_write(tmp_path, "typ.yaml", "kind: vehicle\nmass_kg: heavy\n"))
+    assert "mass_kg" in msg and "'heavy'" in msg and "valid number" in msg
+
+
+def test_orbit_below_minimum_altitude(tmp_path):
+    msg = _message(_write(tmp_path, "low.yaml", "kind: mission\norbit:\n  altitude_km: 100.0\n"))
+    assert "orbit.altitude_km" in msg and "100.0" in msg and "[150, 5000] km" in msg
+
+
+def test_negative_orbit_altitude(tmp_path):
+    msg = _message(_write(tmp_path, "under.yaml", "kind: mission\norbit: {altitude_km: -50}\n"))
+    assert "orbit.altitude_km" in msg and "-50" in msg and "[150, 5000] km" in msg
+
+
+def test_nested_vehicle_error_names_path(tmp_path):
+    msg = _message(_write(tmp_path, "nv.yaml", "kind: mission\nvehicle: {mass_kg: -3}\n"))
+    assert "vehicle.mass_kg" in msg and "-3" in msg and "(0, 100000.0] kg" in msg
+
+
+def test_missing_file(tmp_path):
+    path = tmp_path / "does_not_exist.yaml"
+    msg = _message(path)
+    assert "not found" in msg
+
+
+def test_bad_yaml(tmp_path):
+    msg = _message(_write(tmp_path, "bad.yaml", "kind: mission\norbit: [1, 2\n"))
+    assert "not valid YAML" in msg and "line" in msg
+
+
+def test_missing_and_wrong_kind(tmp_path):
+    assert "missing key 'kind'" in _message(_write(tmp_path, "nok.yaml", "mass_kg: 5.0\n"))
+    assert "kind = 'rocket'" in _message(_write(tmp_path, "wk.yaml", "kind: rocket\n"))
+
+
+def test_config_error_is_a_value_error():
+    assert issubclass(ConfigError, ValueError)
