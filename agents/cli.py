@@ -58,9 +58,11 @@ def cmd_train(args: argparse.Namespace) -> int:
     if stats["interrupted"]:
         print(f"interrupted at {stats['timesteps']} timesteps; saved a checkpoint. "
               f"Continue with: entry-gym train --resume {run}")  # fmt: skip
-    print(f"done: {stats['timesteps']} timesteps, {stats['wall_s']:.1f} s, "
-          f"{stats['frames_per_s']:.0f} frames/s, env {100 * stats['env_fraction']:.1f} % of "
-          f"the time; model in {run / 'model.zip'}, best in {run / 'best_model.zip'}")
+    print(
+        f"done: {stats['timesteps']} timesteps, {stats['wall_s']:.1f} s, "
+        f"{stats['frames_per_s']:.0f} frames/s, env {100 * stats['env_fraction']:.1f} % of "
+        f"the time; model in {run / 'model.zip'}, best in {run / 'best_model.zip'}"
+    )
     return 0
 
 
@@ -105,8 +107,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         print(f"entry-gym evaluate: error: {err}", file=sys.stderr)
         return 2
     print(summary_markdown(summary, f"{desc}, env '{env_cfg.name}'"))
-    print(f"({time.perf_counter() - t0:.1f} s) wrote {out}/episodes.csv, summary.json, "
-          "summary.md, corridors.png, bank_histories.png, distributions.png")
+    print(
+        f"({time.perf_counter() - t0:.1f} s) wrote {out}/episodes.csv, summary.json, "
+        "summary.md, corridors.png, bank_histories.png, distributions.png"
+    )
     return 0
 
 
@@ -164,12 +168,16 @@ def cmd_demo(args: argparse.Namespace) -> int:
         specs.append(f"ppo:{PRETRAINED}")
     if not args.no_pc:
         specs.append("pc")
-    print(f"\n2) {len(cases)} dispersed cases of {DEFAULT_CASES.name}, policies: {', '.join(specs)}")
+    print(
+        f"\n2) {len(cases)} dispersed cases of {DEFAULT_CASES.name}, policies: {', '.join(specs)}"
+    )
     summary = evaluate_policies(specs, cases, env_cfg, out / "evaluation", progress=True)
     print(summary_markdown(summary, "fixed banks vs guidance on the dispersed cases"))
-    print(f"wrote {out}/mission (trajectory.csv, summary.json, plots) and {out}/evaluation "
-          "(episodes.csv, summary.json, summary.md, corridors.png, bank_histories.png, "
-          "distributions.png)")
+    print(
+        f"wrote {out}/mission (trajectory.csv, summary.json, plots) and {out}/evaluation "
+        "(episodes.csv, summary.json, summary.md, corridors.png, bank_histories.png, "
+        "distributions.png)"
+    )
     return 0
 
 

@@ -138,6 +138,4 @@ def make_policy(spec: str, env_config: Any = None):
         from agents.predictor_corrector import PredictorCorrectorPolicy
 
         return PredictorCorrectorPolicy.from_spec(spec, env_config)
-    raise PolicySpecError(
-        f"unknown policy spec {spec!r}: use fixed:<deg>, ppo:<run folder> or pc"
-    )
+    raise PolicySpecError(f"unknown policy spec {spec!r}: use fixed:<deg>, ppo:<run folder> or pc")

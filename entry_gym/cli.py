@@ -90,6 +90,10 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     sp.set_defaults(func=cmd_simulate)
 
+    from entry_gym.studies import add_study_subcommand
+
+    add_study_subcommand(sub)
+
     try:  # the agents layer adds train / evaluate / demo when it is installed
         from agents.cli import add_subcommands
     except ImportError:

@@ -279,7 +279,8 @@ def standard_dispersions() -> DispersionConfig:
 # ----------------------------------------------------------------------------------- env
 class RewardConfig(_Model):
     """Episode cost J = w_heat peak(rho V^3)/ref_heat + w_load peak(drag load)/ref_load_g
-    + w_miss |h_gate - target|/ref_miss_m (+ failure charge); see entry_gym.metrics."""
+    + w_miss |h_gate - target|/ref_miss_m; failed endings are charged the peaks at no less
+    than failure_peak_*, the miss at failure_miss_m, plus failure_charge (entry_gym.metrics)."""
 
     w_heat: float = _rng(0, 1e3, default=1.0)
     w_load: float = _rng(0, 1e3, default=1.0)
@@ -288,7 +289,9 @@ class RewardConfig(_Model):
     ref_load_g: float = _rng(0, 100, "g", lo_open=True, default=3.0)
     ref_miss_m: float = _rng(0, 1e6, "m", lo_open=True, default=1000.0)
     failure_miss_m: float = _rng(0, 1e6, "m", lo_open=True, default=100e3)
-    failure_charge: float = _rng(0, 1e6, default=5.0)
+    failure_charge: float = _rng(0, 1e6, "", lo_open=True, default=1.0)
+    failure_peak_heat: float = _rng(0, 1e12, "kg/s^3", lo_open=True, default=1.5e9)
+    failure_peak_load_g: float = _rng(0, 1000, "g", lo_open=True, default=30.0)
 
 
 class InterfaceConfig(_Model):

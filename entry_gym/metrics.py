@@ -7,9 +7,12 @@
 
 An episode that does not reach the gate (``floor``: below the floor altitude before the gate;
 ``skip_out``: back above the interface; ``timeout``: past the maximum flight time) is charged
-the miss term at ``failure_miss_m`` (validated to be at least the largest miss a gate crossing
-can have) plus ``failure_charge``, on top of the peaks it has accumulated: no ending is cheaper
-than flying to the gate.
+the full cost: its heat and load terms at no less than the caps ``failure_peak_heat`` and
+``failure_peak_load_g`` (defaults 1.5e9 kg/s^3 and 30 g, above the peaks of a full lift-down
+entry, 8.1e8 kg/s^3 and 20.6 g, with margin for dispersions), its miss term at
+``failure_miss_m`` (validated to be at least the largest miss a gate crossing can have), plus
+``failure_charge`` > 0. So a failed ending costs more than any gate crossing whose peaks stay
+under the caps: no ending is cheaper than flying to the gate, whatever the weights.
 """
 
 from __future__ import annotations
@@ -33,7 +36,9 @@ class CostWeights:
     ref_load_g: float = 3.0
     ref_miss_m: float = 1000.0
     failure_miss_m: float = 100e3
-    failure_charge: float = 5.0
+    failure_charge: float = 1.0
+    failure_peak_heat: float = 1.5e9
+    failure_peak_load_g: float = 30.0
 
     @classmethod
     def from_config(cls, reward) -> CostWeights:
@@ -83,14 +88,16 @@ def episode_cost(
                     ("peak_drag_load_g", peak_drag_load_g)):  # fmt: skip
         if not (math.isfinite(v) and v >= 0.0):
             raise ValueError(f"{name}={v} must be finite and >= 0")
-    h = heat_term(peak_heat_flux_indicator, w)
-    ld = load_term(peak_drag_load_g, w)
     if outcome == "gate":
+        h = heat_term(peak_heat_flux_indicator, w)
+        ld = load_term(peak_drag_load_g, w)
         if gate_altitude_m is None or not math.isfinite(gate_altitude_m):
             raise ValueError("a gate outcome needs a finite gate_altitude_m")
         miss_m = abs(gate_altitude_m - target_altitude_m)
         fail = 0.0
     else:
+        h = heat_term(max(peak_heat_flux_indicator, w.failure_peak_heat), w)
+        ld = load_term(max(peak_drag_load_g, w.failure_peak_load_g), w)
         miss_m = w.failure_miss_m
         fail = w.failure_charge
     m = miss_term(miss_m, w)

@@ -47,7 +47,7 @@ def test_mission_vehicle_reference_is_resolved():
     cfg = load_config(ROOT / "configs" / "mission" / "leo400_deboost165.yaml")
     spec = cfg.to_sim()
     # capsule.yaml: 3.1 m diameter -> 7.548 m^2; seed Table 2 aero; mass from the mission
-    assert spec.vehicle.reference_area_m2 == pytest.approx(math.pi * 1.55**2, abs=1e-3)
+    assert spec.vehicle.reference_area_m2 == pytest.approx(math.pi * 1.55**2, abs=1e-3) == 7.548
     assert spec.vehicle.aero.cd == (1.25, 1.25)
     assert spec.vehicle.mass_kg == 5280.0
     assert spec.deboost_delta_v_ms == 165.0

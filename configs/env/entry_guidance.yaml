@@ -27,5 +27,7 @@ reward:                        # J = w_heat*peak(rhoV^3)/ref_heat + w_load*peak(
   ref_heat: 2.0e+8             # kg/s^3, about the nominal lift-up peak
   ref_load_g: 3.0              # g, about the nominal lift-up peak
   ref_miss_m: 1000.0
-  failure_miss_m: 100000.0     # failed endings are charged this miss ...
-  failure_charge: 5.0          # ... plus this
+  failure_miss_m: 100000.0     # failed endings are charged this miss,
+  failure_peak_heat: 1.5e+9    # peaks of at least these (a full lift-down entry peaks at 8.1e8
+  failure_peak_load_g: 30.0    #   kg/s^3 and 20.6 g),
+  failure_charge: 1.0          # plus this: no ending is cheaper than flying

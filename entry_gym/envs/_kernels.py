@@ -11,6 +11,8 @@ import math
 import numpy as np
 
 from entry_gym.sim._jit import njit
+from entry_gym.sim.aero import aero_coefficients
+from entry_gym.sim.atmosphere import density_and_sound_speed
 from entry_gym.sim.constants import G0_MS2
 from entry_gym.sim.dynamics import (
     P_AREA_M2,
@@ -36,6 +38,7 @@ OBS_SPEC = (
     ("target_altitude", "m", 1e5, 0.0, 1.0),
     ("time_since_interface", "s", 1e3, 0.0, 30.0),
     ("altitude_rate", "m/s", 1e3, -10.0, 10.0),
+    ("log_drag_ratio", "-", 1.0, -3.0, 3.0),
 )
 N_OBS = len(OBS_SPEC)
 OBS_LOW = np.array([s[3] for s in OBS_SPEC], dtype=np.float32)
@@ -80,6 +83,12 @@ def observe(st, y, p, aero_table, dpert, peaks, obs):
     obs[10] = st[S_TARGET_M] / 1e5
     obs[11] = (st[S_T] - st[S_T_INTERFACE]) / 1e3
     obs[12] = hdot / 1e3
+    # sensed drag against the onboard model's (US76, tabulated C_D, no dispersions): the
+    # log of the ratio is what a density/drag estimator sees (zero in the nominal case)
+    rho_nom, a_nom = density_and_sound_speed(h)
+    cd_nom = aero_coefficients(vr / a_nom, aero_table)[2]
+    drag_nom = cd_nom * 0.5 * rho_nom * vr * vr * p[P_AREA_M2] / (y[6] * G0_MS2)
+    obs[13] = math.log(drag_g / drag_nom) if drag_g > 0.0 and drag_nom > 0.0 else 0.0
     for i in range(obs.shape[0]):
         v = obs[i]
         if not (v >= OBS_LOW[i]):  # also catches NaN

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import math
+import numbers
 from pathlib import Path
 
 import numpy as np
@@ -112,7 +113,7 @@ def validate_case(case, source: str = "case") -> dict:
     for k in SCALAR_KEYS:
         v = case[k]
         lo, hi = CASE_RANGES[k]
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v):
             raise ValueError(f"{source}: {k} = {v!r} must be a finite number in [{lo}, {hi}]")
         if not lo <= v <= hi:
             raise ValueError(f"{source}: {k} = {v!r} is outside the allowed range [{lo}, {hi}]")

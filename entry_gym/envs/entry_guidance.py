@@ -125,7 +125,7 @@ class EntryGuidanceEnv(gym.Env):
     lift up).
 
     ## Observation Space
-    ``Box(low, high, shape=(13,), float32)``; every entry is clipped to its bounds.
+    ``Box(low, high, shape=(14,), float32)``; every entry is clipped to its bounds.
 
     | Num | Quantity                          | Unit        | Scaling        | Bounds       |
     |-----|-----------------------------------|-------------|----------------|--------------|
@@ -142,6 +142,11 @@ class EntryGuidanceEnv(gym.Env):
     | 10  | target_altitude_m                 | m           | / 1e5          | [0, 1]       |
     | 11  | time since the interface          | s           | / 1000         | [0, 30]      |
     | 12  | altitude rate                     | m/s         | / 1000         | [-10, 10]    |
+    | 13  | ln(sensed drag / model drag)      | -           | 1              | [-3, 3]      |
+
+    Entry 13 compares the drag acceleration with the onboard model's at the same altitude,
+    speed and mass (US76 density, tabulated C_D): what an accelerometer-based density
+    estimator measures (0 in the nominal case; about ln(density scale x C_D scale) otherwise).
 
     ## Rewards
     Episode cost (:func:`entry_gym.metrics.episode_cost`, the one definition)::
@@ -172,8 +177,9 @@ class EntryGuidanceEnv(gym.Env):
     ``floor`` (altitude below ``floor_altitude_m``, default 15 km, before the gate);
     ``skip_out`` (climbing back above the interface). Truncation: ``timeout`` after
     ``max_flight_time_s`` (default 1500 s) of flight. Every ending other than the gate is
-    charged the miss at ``failure_miss_m`` (>= the largest gate miss possible) plus
-    ``failure_charge`` (default 5), so no ending is cheaper than flying.
+    charged the full cost: peaks of at least ``failure_peak_heat`` (1.5e9 kg/s^3) and
+    ``failure_peak_load_g`` (30 g), the miss at ``failure_miss_m`` (100 km, >= the largest gate
+    miss possible) and ``failure_charge`` (1), so no ending is cheaper than flying.
 
     ## Arguments
     ``gymnasium.make("entry_gym:EntryGuidance-v0", config=None, render_mode=None, **kw)``:
@@ -304,6 +310,23 @@ class EntryGuidanceEnv(gym.Env):
         self.case = case
         x0 = self._start_state(case)
         self.interface_state = x0
+        v0 = float(
+            np.linalg.norm(
+                np.asarray(x0.velocity_ms)
+                - np.array(
+                    [
+                        -EARTH_ROTATION_RADS * x0.position_m[1],
+                        EARTH_ROTATION_RADS * x0.position_m[0],
+                        0.0,
+                    ]
+                )
+            )
+        )
+        if v0 <= self.config.gate_speed_ms:
+            raise ValueError(
+                f"gate_speed_ms={self.config.gate_speed_ms} must be below the interface speed "
+                f"({v0:.1f} m/s): the gate would never be crossed"
+            )
         disp = Dispersion(
             cl_scale=case["cl_scale"],
             cd_scale=case["cd_scale"],
@@ -383,6 +406,7 @@ class EntryGuidanceEnv(gym.Env):
                 outcome,
                 w,
             )
+            heat, load = terms["heat"], terms["load"]
             miss, failure = terms["miss"], terms["failure"]
             new_cost = terms["J"]
         else:

@@ -20,8 +20,9 @@ import numpy as np
 from entry_gym.sim._jit import njit
 from entry_gym.sim.constants import SUTTON_GRAVES_K_EARTH
 
-#: [m^2] default reference area: a 3.1 m diameter capsule.
-DEFAULT_REFERENCE_AREA_M2 = math.pi * 1.55**2
+#: [m^2] default reference area: a 3.1 m diameter capsule, pi * 1.55^2 = 7.5477 rounded to the
+#: 7.548 m^2 the project documents (so YAML files and code defaults agree exactly).
+DEFAULT_REFERENCE_AREA_M2 = 7.548
 
 
 @dataclass(frozen=True)

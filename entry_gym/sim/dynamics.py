@@ -59,7 +59,7 @@ _DP_STEP_M = 5000.0
 def default_params() -> np.ndarray:
     """A parameter vector with aero on, no thrust, bank 0 and nominal scales."""
     p = np.zeros(N_PARAMS)
-    p[P_AREA_M2] = math.pi * 1.55**2
+    p[P_AREA_M2] = 7.548  # the documented default (aero.DEFAULT_REFERENCE_AREA_M2)
     p[P_CL_SCALE] = 1.0
     p[P_CD_SCALE] = 1.0
     p[P_AERO_ON] = 1.0

@@ -154,14 +154,14 @@ def test_gymnasium_make_vec_sync_runs():
     venv = gymnasium.make_vec(ENV_ID, num_envs=8, vectorization_mode="sync")
     try:
         obs, info = venv.reset(seed=0)
-        assert obs.shape == (8, 13) and obs.dtype == np.float32
+        assert obs.shape == (8, 14) and obs.dtype == np.float32
         # sub-envs seeded 0..7 draw different cases
         masses = np.asarray(info["case"]["mass_scale"])  # vector infos: dict of arrays
         assert masses.shape == (8,) and len(set(masses.tolist())) == 8
         rng = np.random.default_rng(0)
         for _ in range(50):
             obs, rew, term, trunc, info = venv.step(rng.uniform(-1, 1, (8, 1)).astype(np.float32))
-            assert obs.shape == (8, 13)
+            assert obs.shape == (8, 14)
             assert np.all(np.isfinite(obs)) and np.all(np.isfinite(rew))
             assert np.all(venv.single_observation_space.low <= obs)
             assert np.all(obs <= venv.single_observation_space.high)
@@ -175,7 +175,7 @@ def test_sb3_make_vec_env_runs_through_autoreset():
     venv = make_vec_env(ENV_ID, n_envs=8, seed=0)
     try:
         obs = venv.reset()
-        assert obs.shape == (8, 13)
+        assert obs.shape == (8, 14)
         n_done = 0
         ep_returns = []
         act = np.zeros((8, 1), dtype=np.float32)
@@ -202,7 +202,7 @@ def test_registration_in_fresh_subprocess():
         "env = gymnasium.make('entry_gym:EntryGuidance-v0')\n"
         "assert 'entry_gym' in sys.modules\n"
         "obs, info = env.reset(seed=0)\n"
-        "assert obs.shape == (13,)\n"
+        "assert obs.shape == (14,)\n"
         "obs, r, te, tr, info = env.step(env.action_space.sample())\n"
         "assert gymnasium.spec('EntryGuidance-v0').entry_point == "
         "'entry_gym.envs.entry_guidance:EntryGuidanceEnv'\n"

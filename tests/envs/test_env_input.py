@@ -233,22 +233,6 @@ def _diff(a, b, path=""):
     return [] if a == b else [f"{path}: yaml={a!r} default={b!r}"]
 
 
-def test_env_yaml_loads_equal_to_defaults_except_known():
-    """Everything but the names and the vehicle's rounded reference area agrees (the
-    strict-equality check is the xfail below)."""
-    cfg = load_config(ENV_YAML)
-    assert isinstance(cfg, EnvConfig)
-    diffs = _diff(_strip_names(cfg.model_dump()), _strip_names(EnvConfig().model_dump()))
-    assert diffs == ["mission.vehicle.reference_area_m2: yaml=7.548 default=7.547676350249479"]
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: configs/vehicle/capsule.yaml line 5 has reference_area_m2: 7.548 (rounded), "
-    "EnvConfig's default is DEFAULT_REFERENCE_AREA_M2 = pi*1.55**2 = 7.547676350249479; the "
-    "env YAML (header: 'the same values as EnvConfig's') flies a different vehicle "
-    "(gate altitude 0.27 m off)",
-)
 def test_env_yaml_equals_env_config_defaults():
     cfg = load_config(ENV_YAML)
     assert _strip_names(cfg.model_dump()) == _strip_names(EnvConfig().model_dump())

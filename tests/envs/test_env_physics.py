@@ -167,10 +167,17 @@ def _best_fixed_bank_J(env, case, banks=range(0, 181, 15)):
 def _assert_failure_charged(fin, env):
     w = CostWeights.from_config(env.config.reward)
     assert fin["outcome"] in FAILED_OUTCOMES
-    assert fin["failure"] == w.failure_charge == 5.0
+    assert fin["failure"] == w.failure_charge == 1.0
     assert fin["miss"] == pytest.approx(w.failure_miss_m / w.ref_miss_m) == 100.0
     assert fin["abs_altitude_miss_m"] == w.failure_miss_m
-    expect = fin["peak_heat_flux_indicator"] / 2e8 + fin["peak_drag_load_g"] / 3.0 + 105.0
+    # the peaks are charged at no less than the caps (1.5e9 kg/s^3, 30 g)
+    assert fin["heat"] == pytest.approx(max(fin["peak_heat_flux_indicator"], 1.5e9) / 2e8)
+    assert fin["load"] == pytest.approx(max(fin["peak_drag_load_g"], 30.0) / 3.0)
+    expect = (
+        max(fin["peak_heat_flux_indicator"], 1.5e9) / 2e8
+        + max(fin["peak_drag_load_g"], 30.0) / 3.0
+        + 101.0
+    )
     assert fin["J"] == pytest.approx(expect, rel=1e-12)
 
 
@@ -224,13 +231,6 @@ def test_outcome_timeout_and_not_cheaper_than_flying(max_t):
     assert fin["J"] > best
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: EnvConfig._consistent only checks reward.failure_miss_m against the largest "
-    "gate miss; with allowed heavier peak weights (w_heat = w_load = 100) a timeout/skip-out "
-    "that avoids the heating is cheaper than every gate flight, contradicting 'no ending is "
-    "cheaper than flying' (entry_gym/metrics.py module doc, entry_guidance.py Episode End)",
-)
 def test_failure_never_cheaper_than_flying_with_allowed_weights():
     kw = {"reward": {"w_heat": 100.0, "w_load": 100.0}, "bank_rate_limit_degs": None}
     fly = EntryGuidanceEnv(**kw)

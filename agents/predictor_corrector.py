@@ -1,0 +1,270 @@
+"""A numerical predictor-corrector entry guidance (FNPEG/Apollo/MSL style) as a policy.
+
+Each guidance cycle (after the hold):
+
+1. *Navigate*: read the vehicle state (perfect navigation) and the sensed drag acceleration
+   (the observation's drag entry, an accelerometer in practice); estimate a density/drag
+   multiplier K = sensed drag / model drag, low-pass filtered (gain ``k_filter_gain``).
+2. *Predict*: integrate the rest of the flight to the gate with the simulator's compiled
+   kernel (RK4, ``predictor_step_s``), the nominal vehicle and atmosphere scaled by K, for a
+   constant bank magnitude flown through the bank-rate limit from the current bank.
+3. *Correct*: find the magnitude that zeroes the predicted terminal error (gate altitude minus
+   target, or range flown minus range to the target) by secant steps warm-started from the last
+   cycle with a bisection fallback, clamped to [``sigma_min_deg``, ``sigma_max_deg``]
+   (:func:`entry_gym.sim.predictor.solve_bank_magnitude`).
+4. *Load relief* (optional, ``load_limit_g``): if the solution's predicted peak drag load
+   exceeds the limit, lower the magnitude (more lift up) until it does not.
+5. *Lateral logic*: the sign of the bank follows bank reversals: the lateral error (crossrange
+   from the interface plane, or from the plane through the target in the range variant) is
+   kept inside a deadband that narrows linearly with speed (``deadband_interface_km`` at the
+   interface speed down to ``deadband_gate_km`` at the gate); reversals fly through the
+   bank-rate limit.
+
+Hold: until the sensed drag exceeds ``drag_threshold_g`` the entry bank ``entry_bank_deg`` is
+held; freeze: below ``gate_speed + freeze_margin_ms`` the last command is held.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from entry_gym.sim.constants import EARTH_EQUATORIAL_RADIUS_M, EARTH_ROTATION_RADS, G0_MS2
+from entry_gym.sim.dynamics import (
+    P_AREA_M2,
+    P_CD_SCALE,
+    P_CL_SCALE,
+    P_DENSITY_SCALE,
+    air_data,
+    nominal_density_perturbation,
+)
+from entry_gym.sim.predictor import (
+    MODE_ALTITUDE,
+    MODE_RANGE,
+    predict,
+    predictor_buffers,
+    solve_bank_magnitude,
+)
+
+
+@dataclass(frozen=True)
+class PCSettings:
+    """Predictor-corrector settings (units in the names)."""
+
+    predictor_step_s: float = 2.0
+    sigma_min_deg: float = 0.0
+    sigma_max_deg: float = 175.0
+    tolerance_m: float = 20.0
+    max_iterations: int = 12
+    drag_threshold_g: float = 0.1
+    entry_bank_deg: float = 0.0
+    freeze_margin_ms: float = 150.0
+    k_filter_gain: float = 0.3
+    load_limit_g: float | None = None
+    deadband_interface_km: float = 25.0
+    deadband_gate_km: float = 3.0
+    lateral: bool = True
+
+
+class PredictorCorrectorPolicy:
+    """The predictor-corrector as a ``predict()`` policy bound to an env each episode.
+
+    Use ``reset_episode(env)`` after ``env.reset`` (``entry-gym evaluate`` does); the policy
+    reads the env's state, vehicle and configuration, never its dispersion values.
+    """
+
+    needs_env = True
+
+    def __init__(self, settings: PCSettings | None = None, name: str = "pc") -> None:
+        self.s = settings or PCSettings()
+        self.name = name
+        self.env = None
+        self.last_call = {}
+
+    @classmethod
+    def from_spec(cls, spec: str, env_config=None) -> PredictorCorrectorPolicy:
+        """``pc`` or ``pc:key=value,key=value`` (keys of :class:`PCSettings`)."""
+        _, _, arg = spec.partition(":")
+        kw = {}
+        if arg:
+            fields = PCSettings.__dataclass_fields__
+            for item in arg.split(","):
+                k, _, v = item.partition("=")
+                if k not in fields:
+                    from agents.policies import PolicySpecError
+
+                    raise PolicySpecError(f"policy spec {spec!r}: unknown setting {k!r}; "
+                                          f"allowed: {', '.join(fields)}")  # fmt: skip
+                typ = type(getattr(PCSettings(), k))
+                kw[k] = None if v.lower() == "none" else (typ(v) if typ is not type(None) else
+                                                         float(v))  # fmt: skip
+        return cls(PCSettings(**kw), name=spec)
+
+    # ----------------------------------------------------------------------------------
+    def reset_episode(self, env) -> None:
+        """Bind to an env that has just been reset."""
+        from entry_gym.envs._kernels import S_BANK, S_GATE_MS, S_T, S_T_INTERFACE, S_TARGET_M
+
+        self.env = env
+        self._S = (S_BANK, S_GATE_MS, S_T, S_T_INTERFACE, S_TARGET_M)
+        c = env.config
+        # the guidance model: nominal vehicle and atmosphere, density scaled by K
+        self.p = env._p.copy()
+        self.p[P_CL_SCALE] = 1.0
+        self.p[P_CD_SCALE] = 1.0
+        self.p[P_DENSITY_SCALE] = 1.0
+        self.dpert = nominal_density_perturbation()
+        self.tab = env._aero
+        self.events = env._events.copy()
+        horizon = c.max_flight_time_s
+        self.buf = predictor_buffers(horizon, self.s.predictor_step_s)
+        self.k = 1.0
+        self.sigma = math.radians(abs(self.s.entry_bank_deg))
+        self.sign = 1.0 if self.s.entry_bank_deg >= 0 else -1.0
+        self.holding = True
+        self.frozen_cmd = None
+        self.n_reversals = 0
+        self.saturated_cycles = 0
+        self.infeasible = False
+        st = env._st
+        self.v_interface = float(np.linalg.norm(self._vrel(env._y)))
+        self.t_interface = st[S_T_INTERFACE]
+        self.range_target = getattr(env, "range_target_unit_ecef", None)
+        self.mode = MODE_RANGE if self.range_target is not None else MODE_ALTITUDE
+        if self.mode == MODE_RANGE:
+            self.target = np.array([*self.range_target, 0.0])
+        else:
+            self.target = np.array([c.target_altitude_m, 0.0, 0.0, 0.0])
+        # lateral reference plane: the interface plane (or the plane through the target)
+        y = env._y
+        t = st[S_T]
+        u0 = self._unit_ecef(t, y)
+        if self.range_target is not None:
+            nrm = np.cross(u0, np.asarray(self.range_target))
+        else:
+            vr = self._vrel_ecef(t, y)
+            nrm = np.cross(u0, vr)
+        self.plane_normal = nrm / np.linalg.norm(nrm)  # left of the flight direction
+
+    @staticmethod
+    def _vrel(y):
+        return np.array([y[3] + EARTH_ROTATION_RADS * y[1], y[4] - EARTH_ROTATION_RADS * y[0],
+                         y[5]])  # fmt: skip
+
+    @staticmethod
+    def _unit_ecef(t, y):
+        th = EARTH_ROTATION_RADS * t
+        c, s = math.cos(th), math.sin(th)
+        r = np.array([c * y[0] + s * y[1], -s * y[0] + c * y[1], y[2]])
+        return r / np.linalg.norm(r)
+
+    def _vrel_ecef(self, t, y):
+        th = EARTH_ROTATION_RADS * t
+        c, s = math.cos(th), math.sin(th)
+        v = self._vrel(y)
+        return np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1], v[2]])
+
+    def crossrange_m(self) -> float:
+        """Signed lateral error [m]: positive to the right of the reference plane."""
+        env = self.env
+        u = self._unit_ecef(env._st[self._S[2]], env._y)
+        return -math.asin(max(-1.0, min(1.0, float(u @ self.plane_normal)))) * (
+            EARTH_EQUATORIAL_RADIUS_M
+        )
+
+    def deadband_m(self, speed_ms: float) -> float:
+        """Lateral deadband [m], linear in speed between gate and interface."""
+        s = self.s
+        vg = self.env.config.gate_speed_ms
+        w = min(1.0, max(0.0, (speed_ms - vg) / max(self.v_interface - vg, 1.0)))
+        return 1e3 * (s.deadband_gate_km + w * (s.deadband_interface_km - s.deadband_gate_km))
+
+    # ----------------------------------------------------------------------------------
+    def guidance(self) -> float:
+        """One guidance call: the signed bank command [rad]."""
+        env = self.env
+        s = self.s
+        S_BANK, S_GATE_MS, S_T, _, _ = self._S
+        from entry_gym.envs._kernels import S_DRAG_G
+
+        st = env._st
+        t = st[S_T]
+        y = env._y
+        drag_g = float(st[S_DRAG_G])  # sensed drag acceleration [g]
+        h, rho, vr, mach, aoa, cl, cd, vx, vy, vz = air_data(y, self.p, self.tab, self.dpert)
+        model_drag_g = cd * 0.5 * rho * vr * vr * self.p[P_AREA_M2] / (y[6] * G0_MS2)
+        if drag_g > 0.02 and model_drag_g > 0.0:
+            k_meas = drag_g / model_drag_g
+            self.k += s.k_filter_gain * (k_meas - self.k)
+        info = {"holding": False, "frozen": False, "iterations": 0, "saturated": 0,
+                "k_density": self.k}  # fmt: skip
+        if self.holding and drag_g < s.drag_threshold_g:
+            info["holding"] = True
+            self.last_call = info
+            return self.sign * math.radians(abs(s.entry_bank_deg))
+        self.holding = False
+        if vr < st[S_GATE_MS] + s.freeze_margin_ms:
+            if self.frozen_cmd is None:
+                self.frozen_cmd = self.sign * self.sigma
+            info["frozen"] = True
+            self.last_call = info
+            return self.frozen_cmd
+        # lateral logic first (the prediction flies the chosen sign)
+        if s.lateral:
+            xr = self.crossrange_m()
+            db = self.deadband_m(vr)
+            new_sign = self.sign
+            if xr > db:
+                new_sign = -1.0
+            elif xr < -db:
+                new_sign = 1.0
+            if new_sign != self.sign and self.sigma > math.radians(2.0):
+                self.n_reversals += 1
+            self.sign = new_sign
+        self.p[P_DENSITY_SCALE] = self.k
+        rec_t, rec_y, rec_b, out, res = self.buf
+        t_max = st[self._S[3]] + env.config.max_flight_time_s
+        solve_bank_magnitude(
+            t, y, st[S_BANK], self.sign, self.sigma, math.radians(s.sigma_min_deg),
+            math.radians(s.sigma_max_deg), s.tolerance_m, s.max_iterations, t_max,
+            s.predictor_step_s, self.mode, self.target, self.events, self.p, self.tab,
+            self.dpert, rec_t, rec_y, rec_b, out, res,
+        )  # fmt: skip
+        sigma = float(res[0])
+        if s.load_limit_g is not None and res[4] > s.load_limit_g:
+            sigma = self._load_relief(t, y, st[S_BANK], sigma, t_max)
+        self.sigma = sigma
+        info.update(iterations=int(res[2]), saturated=int(res[3]), predicted_error_m=float(res[1]),
+                    predicted_peak_load_g=float(res[4]))  # fmt: skip
+        if res[3] != 0:
+            self.saturated_cycles += 1
+        self.last_call = info
+        return self.sign * sigma
+
+    def _load_relief(self, t, y, bank_now, sigma, t_max) -> float:
+        """Largest magnitude <= sigma whose predicted peak drag load is within the limit."""
+        rec_t, rec_y, rec_b, out, _ = self.buf
+        lo, hi = math.radians(self.s.sigma_min_deg), sigma
+        for _ in range(12):
+            mid = 0.5 * (lo + hi)
+            predict(t, y, bank_now, self.sign * mid, t_max, self.s.predictor_step_s, self.mode,
+                    self.target, self.events, self.p, self.tab, self.dpert, rec_t, rec_y, rec_b,
+                    out)  # fmt: skip
+            if out[4] > self.s.load_limit_g:
+                hi = mid
+            else:
+                lo = mid
+        return lo
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        if self.env is None:
+            raise RuntimeError("PredictorCorrectorPolicy: call reset_episode(env) after reset")
+        cmd = self.guidance()
+        a = max(-1.0, min(1.0, cmd / math.pi))
+        return np.array([a], dtype=np.float32), state
+
+
+def with_settings(policy: PredictorCorrectorPolicy, **kw) -> PredictorCorrectorPolicy:
+    return PredictorCorrectorPolicy(replace(policy.s, **kw), policy.name)

@@ -1,0 +1,144 @@
+"""Throughput of EntryGuidance-v0 beside CartPole-v1, measured in the same run.
+
+    python benchmarks/bench_env.py [--steps 20000] [--runs 5]
+
+Prints a table: single-env steps/s (``gymnasium.make``, constant action, reset on done),
+``gymnasium.make_vec(num_envs=8, "sync")`` and SB3 ``DummyVecEnv`` of 8 in env-steps/s
+(8 x vector steps), and the reset time with ``start="deboost"`` and ``start="interface"``.
+Every figure is the median of ``--runs`` runs (resets: of 200 calls).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import time
+
+import gymnasium
+import numpy as np
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+import entry_gym  # noqa: F401
+
+ENTRY = "entry_gym:EntryGuidance-v0"
+CARTPOLE = "CartPole-v1"
+
+
+def single_env_rate(env_id: str, n_steps: int, action) -> float:
+    env = gymnasium.make(env_id)
+    env.reset(seed=0)
+    for _ in range(200):  # warm-up (numba, caches)
+        _, _, te, tr, _ = env.step(action)
+        if te or tr:
+            env.reset()
+    t0 = time.perf_counter()
+    for _ in range(n_steps):
+        _, _, te, tr, _ = env.step(action)
+        if te or tr:
+            env.reset()
+    dt = time.perf_counter() - t0
+    env.close()
+    return n_steps / dt
+
+
+def make_vec_rate(env_id: str, n_steps: int, action, n_envs: int = 8) -> float:
+    venv = gymnasium.make_vec(env_id, num_envs=n_envs, vectorization_mode="sync")
+    venv.reset(seed=0)
+    acts = np.stack([action] * n_envs)
+    for _ in range(50):
+        venv.step(acts)
+    n_vec = max(1, n_steps // n_envs)
+    t0 = time.perf_counter()
+    for _ in range(n_vec):
+        venv.step(acts)  # auto-resets on its own (next-step mode)
+    dt = time.perf_counter() - t0
+    venv.close()
+    return n_envs * n_vec / dt
+
+
+def sb3_rate(env_id: str, n_steps: int, action, n_envs: int = 8) -> float:
+    venv = make_vec_env(env_id, n_envs=n_envs, seed=0, vec_env_cls=DummyVecEnv)
+    venv.reset()
+    acts = np.stack([action] * n_envs)
+    for _ in range(50):
+        venv.step(acts)
+    n_vec = max(1, n_steps // n_envs)
+    t0 = time.perf_counter()
+    for _ in range(n_vec):
+        venv.step(acts)
+    dt = time.perf_counter() - t0
+    venv.close()
+    return n_envs * n_vec / dt
+
+
+def reset_time_ms(start: str, n: int = 200) -> tuple[float, float]:
+    env = gymnasium.make(ENTRY, start=start)
+    env.reset(seed=0)
+    ts = []
+    for i in range(n):
+        t0 = time.perf_counter()
+        env.reset(seed=i)
+        ts.append(time.perf_counter() - t0)
+    env.close()
+    return 1e3 * statistics.median(ts), 1e3 * float(np.percentile(ts, 95))
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=20000, help="steps per run (>= 20000)")
+    ap.add_argument("--runs", type=int, default=5, help="runs; the median is printed")
+    args = ap.parse_args(argv)
+    a_entry = np.array([0.25], dtype=np.float32)  # bank 45 deg
+    a_cart = 1
+
+    def med(fn, *a):
+        return statistics.median(fn(*a) for _ in range(args.runs))
+
+    print(
+        f"# {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
+        f"python {platform.python_version()}, gymnasium {gymnasium.__version__}"
+    )
+    print(f"# median of {args.runs} runs of {args.steps} steps; constant action; reset on done")
+    rows = []
+    e1 = med(single_env_rate, ENTRY, args.steps, a_entry)
+    c1 = med(single_env_rate, CARTPOLE, args.steps, a_cart)
+    rows.append(("gymnasium.make, 1 env", e1, c1))
+    e8 = med(make_vec_rate, ENTRY, args.steps, a_entry)
+    c8 = med(make_vec_rate, CARTPOLE, args.steps, np.int64(a_cart))
+    rows.append(("make_vec(8, sync) env-steps", e8, c8))
+    s8 = med(sb3_rate, ENTRY, args.steps, a_entry)
+    cs8 = med(sb3_rate, CARTPOLE, args.steps, np.int64(a_cart))
+    rows.append(("SB3 DummyVecEnv(8) env-steps", s8, cs8))
+    print()
+    print(
+        f"| {'what':<30} | {'EntryGuidance steps/s':>22} | {'CartPole steps/s':>17} | "
+        f"{'ratio E/C':>9} |"
+    )
+    print(f"|{'-' * 32}|{'-' * 24}|{'-' * 19}|{'-' * 11}|")
+    for name, e, c in rows:
+        print(f"| {name:<30} | {e:>22,.0f} | {c:>17,.0f} | {e / c:>9.3f} |")
+    print()
+    print(f"| {'reset (median of 200)':<30} | {'median ms':>10} | {'p95 ms':>8} |")
+    print(f"|{'-' * 32}|{'-' * 12}|{'-' * 10}|")
+    for start in ("deboost", "interface"):
+        m, p = reset_time_ms(start)
+        print(f"| start={start!r:<24} | {m:>10.3f} | {p:>8.3f} |")
+    env = gymnasium.make(ENTRY)
+    env.reset(seed=0)
+    n = 0
+    while True:
+        n += 1
+        _, _, te, tr, _ = env.step(a_entry)
+        if te or tr:
+            break
+    print(
+        f"\n# one EntryGuidance episode at bank 45 deg: {n} steps "
+        f"(~{n / e1 * 1e3:.1f} ms of stepping at the single-env rate)"
+    )
+
+
+if __name__ == "__main__":
+    main()
