@@ -155,9 +155,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
     (out / "mission" / "summary.json").write_text(json.dumps(traj.summary(), indent=2))
     plot_trajectory(traj, out / "mission", title=mission_cfg.name)
     print("1) nominal end-to-end mission (seed ch. 6), lift-up entry:")
-    print(_fmt_summary({k: v for k, v in traj.summary().items()
-                        if k in ("duration_s", "peak_drag_load_g", "peak_heat_flux_indicator",
-                                 "peak_heat_rate_wm2", "downrange_km", "entry_interface")}))  # fmt: skip
+    keys = ("duration_s", "peak_drag_load_g", "peak_heat_flux_indicator", "peak_heat_rate_wm2",
+            "downrange_km", "entry_interface")  # fmt: skip
+    print(_fmt_summary({k: v for k, v in traj.summary().items() if k in keys}))
     env_cfg = _env_config(None)
     from entry_gym.envs.dispersions import read_case_file
 

@@ -31,7 +31,7 @@ class PPOConfig(_Model):
     batch_size: int = _rng(8, 1000000, default=512)
     n_epochs: int = _rng(1, 100, default=10)
     gamma: float = _rng(0, 1, default=0.999)
-    gae_lambda: float = _rng(0, 1, default=0.95)
+    gae_lambda: float = _rng(0, 1, default=0.98)
     clip_range: float = _rng(0, 1, lo_open=True, default=0.2)
     ent_coef: float = _rng(0, 1, default=0.0)
     vf_coef: float = _rng(0, 10, default=0.5)
@@ -39,7 +39,7 @@ class PPOConfig(_Model):
     target_kl: float | None = _rng(0, 10, lo_open=True, default=None)
     net_arch: list[int] = Field(default_factory=lambda: [64, 64])
     activation: Literal["tanh", "relu"] = "tanh"
-    log_std_init: float = _rng(-5, 2, default=-0.5)
+    log_std_init: float = _rng(-5, 2, default=-1.0)
     ortho_init: bool = True
 
 

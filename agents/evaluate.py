@@ -157,7 +157,8 @@ def summary_markdown(summary: dict[str, Any], title: str = "") -> str:
             f"| {s} | {e['J']['mean']:.3f} | {e['J']['median']:.3f} | {e['J']['p95']:.3f} "
             f"| {e['peak_heat_flux_indicator']['mean'] / 1e8:.3f} "
             f"| {e['peak_drag_load_g']['mean']:.2f} | {e['abs_altitude_miss_m']['mean']:.0f} "
-            f"| {e['abs_altitude_miss_m']['p95']:.0f} | {e['peak_heat_rate_wm2']['mean'] / 1e4:.1f} "
+            f"| {e['abs_altitude_miss_m']['p95']:.0f} "
+            f"| {e['peak_heat_rate_wm2']['mean'] / 1e4:.1f} "
             f"| {e['heat_load_jm2']['mean'] / 1e6:.1f} | {o['gate']} | {o['floor']} "
             f"| {o['skip_out']} | {o['timeout']} |"
         )

@@ -1,4 +1,6 @@
-"""Policies with one protocol: ``predict(obs, state, episode_start, deterministic) -> (action, state)``.
+"""Policies with one protocol: ``predict(obs, state, episode_start, deterministic)``.
+
+Each returns ``(action, state)``.
 
 This is the protocol of stable-baselines3 models and of ``evaluate_policy``, so fixed banks, the
 predictor-corrector and trained networks are all scored by the same code. Specs (the

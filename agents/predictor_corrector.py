@@ -14,9 +14,10 @@ Each guidance cycle (after the hold):
    (:func:`entry_gym.sim.predictor.solve_bank_magnitude`).
 4. *Load relief* (optional, ``load_limit_g``): if the solution's predicted peak drag load
    exceeds the limit, lower the magnitude (more lift up) until it does not.
-5. *Lateral logic*: the sign of the bank follows bank reversals: the lateral error (crossrange
-   from the interface plane, or from the plane through the target in the range variant) is
-   kept inside a deadband that narrows linearly with speed (``deadband_interface_km`` at the
+5. *Lateral logic*: the sign of the bank follows bank reversals: the lateral error (the
+   vehicle's crossrange from the interface plane; in the range variant the crossrange of the
+   target from the current velocity plane) is kept inside a deadband that narrows linearly with
+   speed (``deadband_interface_km`` at the
    interface speed down to ``deadband_gate_km`` at the gate); reversals fly through the
    bank-rate limit.
 
@@ -63,8 +64,8 @@ class PCSettings:
     freeze_margin_ms: float = 150.0
     k_filter_gain: float = 0.3
     load_limit_g: float | None = None
-    deadband_interface_km: float = 25.0
-    deadband_gate_km: float = 3.0
+    deadband_interface_km: float = 15.0
+    deadband_gate_km: float = 1.0
     lateral: bool = True
 
 
@@ -166,10 +167,20 @@ class PredictorCorrectorPolicy:
         v = self._vrel(y)
         return np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1], v[2]])
 
-    def crossrange_m(self) -> float:
-        """Signed lateral error [m]: positive to the right of the reference plane."""
+    def lateral_error_m(self) -> float:
+        """Signed lateral error [m], positive when the vehicle should turn left.
+
+        Altitude mode: the vehicle's crossrange from the interface plane (positive to the
+        right). Range mode: minus the crossrange of the target from the current velocity
+        plane (a target to the right, positive crossrange, calls for a right turn).
+        """
         env = self.env
-        u = self._unit_ecef(env._st[self._S[2]], env._y)
+        t = env._st[self._S[2]]
+        if self.mode == MODE_RANGE:
+            from entry_gym.envs._kernels import range_features
+
+            return -range_features(t, env._y, self.target)[1]
+        u = self._unit_ecef(t, env._y)
         return -math.asin(max(-1.0, min(1.0, float(u @ self.plane_normal)))) * (
             EARTH_EQUATORIAL_RADIUS_M
         )
@@ -213,7 +224,7 @@ class PredictorCorrectorPolicy:
             return self.frozen_cmd
         # lateral logic first (the prediction flies the chosen sign)
         if s.lateral:
-            xr = self.crossrange_m()
+            xr = self.lateral_error_m()
             db = self.deadband_m(vr)
             new_sign = self.sign
             if xr > db:

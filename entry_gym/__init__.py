@@ -1,7 +1,7 @@
 """entry-gym: a validated capsule deboost-plus-entry simulator as a Gymnasium environment.
 
-``import entry_gym`` registers ``EntryGuidance-v0`` (the env module itself loads lazily, on
-``gymnasium.make``).
+``import entry_gym`` registers ``EntryGuidance-v0`` and ``EntryGuidanceRange-v0`` (the env
+module itself loads lazily, on ``gymnasium.make``).
 """
 
 __version__ = "0.1.0"
@@ -10,11 +10,12 @@ __version__ = "0.1.0"
 def _register() -> None:
     import gymnasium
 
-    if "EntryGuidance-v0" not in gymnasium.registry:
-        gymnasium.register(
-            id="EntryGuidance-v0",
-            entry_point="entry_gym.envs.entry_guidance:EntryGuidanceEnv",
-        )
+    for env_id, cls in (
+        ("EntryGuidance-v0", "EntryGuidanceEnv"),
+        ("EntryGuidanceRange-v0", "EntryGuidanceRangeEnv"),
+    ):
+        if env_id not in gymnasium.registry:
+            gymnasium.register(id=env_id, entry_point=f"entry_gym.envs.entry_guidance:{cls}")
 
 
 _register()

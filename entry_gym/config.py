@@ -292,6 +292,18 @@ class RewardConfig(_Model):
     failure_charge: float = _rng(0, 1e6, "", lo_open=True, default=1.0)
     failure_peak_heat: float = _rng(0, 1e12, "kg/s^3", lo_open=True, default=1.5e9)
     failure_peak_load_g: float = _rng(0, 1000, "g", lo_open=True, default=30.0)
+    w_range: float = _rng(0, 1e3, default=0.0)
+    ref_range_m: float = _rng(0, 1e7, "m", lo_open=True, default=5000.0)
+    failure_range_m: float = _rng(0, 2e7, "m", lo_open=True, default=3.0e6)
+
+
+class RangeTargetConfig(_Model):
+    """Recovery point for ``EntryGuidanceRange-v0``: downrange and crossrange [km] from the
+    NOMINAL interface point along its air-relative heading (crossrange positive to the right),
+    fixed on the Earth for every dispersed case."""
+
+    downrange_km: float = _rng(100, 10000, "km", default=2050.0)
+    crossrange_km: float = _rng(-1000, 1000, "km", default=0.0)
 
 
 class InterfaceConfig(_Model):
@@ -324,6 +336,7 @@ class EnvConfig(_Model):
     floor_altitude_m: float = _rng(0, 100000, "m", default=15000.0)
     max_flight_time_s: float = _rng(10, 20000, "s", default=1500.0)
     reward: RewardConfig = RewardConfig()
+    range_target: RangeTargetConfig | None = None
 
     @model_validator(mode="after")
     def _consistent(self):

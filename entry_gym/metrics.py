@@ -3,6 +3,7 @@
     J = w_heat * peak(rho V^3) / ref_heat            heat-flux indicator (seed 2.3)
       + w_load * peak(D / (m g0)) / ref_load_g       drag load (seed 5.9)
       + w_miss * |h_gate - target_altitude| / ref_miss_m    altitude miss at the speed gate
+      + w_range * d(gate point, target) / ref_range_m     landing-site miss (range variant only)
       + failure charge                               only for endings other than the gate
 
 An episode that does not reach the gate (``floor``: below the floor altitude before the gate;
@@ -39,6 +40,9 @@ class CostWeights:
     failure_charge: float = 1.0
     failure_peak_heat: float = 1.5e9
     failure_peak_load_g: float = 30.0
+    w_range: float = 0.0
+    ref_range_m: float = 5000.0
+    failure_range_m: float = 3.0e6
 
     @classmethod
     def from_config(cls, reward) -> CostWeights:
@@ -68,6 +72,7 @@ def episode_cost(
     target_altitude_m: float,
     outcome: str,
     w: CostWeights,
+    range_miss_m: float | None = None,
 ) -> dict[str, float]:
     """Episode cost J and its named terms.
 
@@ -78,9 +83,13 @@ def episode_cost(
         target_altitude_m: [m] target gate altitude.
         outcome: one of ``OUTCOMES``.
         w: weights.
+        range_miss_m: [m] great-circle distance from the gate point to the recovery target
+            (the range variant, ``w.w_range > 0``); charged at ``failure_range_m`` for a
+            failed ending.
 
     Returns:
-        dict with ``heat``, ``load``, ``miss``, ``failure``, ``J`` and ``abs_altitude_miss_m``.
+        dict with ``heat``, ``load``, ``miss``, ``range``, ``failure``, ``J``,
+        ``abs_altitude_miss_m`` and ``range_miss_m``.
     """
     if outcome not in OUTCOMES:
         raise ValueError(f"outcome={outcome!r} must be one of {OUTCOMES}")
@@ -101,13 +110,24 @@ def episode_cost(
         miss_m = w.failure_miss_m
         fail = w.failure_charge
     m = miss_term(miss_m, w)
+    rng_m = 0.0
+    if w.w_range > 0.0:
+        if outcome != "gate":
+            rng_m = w.failure_range_m
+        elif range_miss_m is None or not math.isfinite(range_miss_m):
+            raise ValueError("the range variant needs a finite range_miss_m at the gate")
+        else:
+            rng_m = float(range_miss_m)
+    rg = w.w_range * rng_m / w.ref_range_m
     return {
         "heat": h,
         "load": ld,
         "miss": m,
+        "range": rg,
         "failure": fail,
-        "J": h + ld + m + fail,
+        "J": h + ld + m + rg + fail,
         "abs_altitude_miss_m": miss_m,
+        "range_miss_m": rng_m,
     }
 
 

@@ -14,14 +14,14 @@ ppo:
   batch_size: 512
   n_epochs: 10
   gamma: 0.999                        # episodes last ~300-420 guidance cycles; the miss is paid at the end
-  gae_lambda: 0.95
+  gae_lambda: 0.98                    # 0.95 gave a noisier curve (p95 miss 310-630 m vs 240-320 m)
   clip_range: 0.2
   ent_coef: 0.0
   vf_coef: 0.5
   max_grad_norm: 0.5
   net_arch: [64, 64]
   activation: tanh
-  log_std_init: -0.5
+  log_std_init: -1.0                  # initial action std 0.37 (67 deg of bank)
 eval:
   cases: ../../agents/cases/dispersed_eval_100.json   # model selection set (not the test set)
   n_cases: 100

@@ -13,7 +13,7 @@ import numpy as np
 from entry_gym.sim._jit import njit
 from entry_gym.sim.aero import aero_coefficients
 from entry_gym.sim.atmosphere import density_and_sound_speed
-from entry_gym.sim.constants import G0_MS2
+from entry_gym.sim.constants import EARTH_EQUATORIAL_RADIUS_M, EARTH_ROTATION_RADS, G0_MS2
 from entry_gym.sim.dynamics import (
     P_AREA_M2,
     P_BANK0_RAD,
@@ -125,3 +125,37 @@ def guidance_cycle(
         y[i] = rec_y[k, i]
     h, vr = observe(st, y, p, aero_table, dpert, peaks, obs)
     return status, h, vr
+
+
+RANGE_OBS_SPEC = (
+    ("range_to_go", "m", 1e6, 0.0, 20.0),
+    ("crossrange_to_target", "m", 1e5, -50.0, 50.0),
+)
+RANGE_OBS_LOW = np.array([s[3] for s in RANGE_OBS_SPEC], dtype=np.float32)
+RANGE_OBS_HIGH = np.array([s[4] for s in RANGE_OBS_SPEC], dtype=np.float32)
+
+
+@njit
+def range_features(t, y, target):
+    """(range to go [m], crossrange of the target from the current velocity plane [m],
+    positive to the right) on a sphere of radius Re; ``target``: Earth-fixed unit vector."""
+    th = EARTH_ROTATION_RADS * t
+    c, s = math.cos(th), math.sin(th)
+    x = c * y[0] + s * y[1]
+    yy = -s * y[0] + c * y[1]
+    z = y[2]
+    r = math.sqrt(x * x + yy * yy + z * z)
+    ux, uy, uz = x / r, yy / r, z / r
+    # Earth-fixed air-relative velocity = rotated (v - w x r)
+    vx = y[3] + EARTH_ROTATION_RADS * y[1]
+    vy = y[4] - EARTH_ROTATION_RADS * y[0]
+    fx, fy, fz = c * vx + s * vy, -s * vx + c * vy, y[5]
+    # plane normal to the left: n = u x v
+    nx, ny, nz = uy * fz - uz * fy, uz * fx - ux * fz, ux * fy - uy * fx
+    nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+    tx, ty, tz = target[0], target[1], target[2]
+    cx, cy, cz = uy * tz - uz * ty, uz * tx - ux * tz, ux * ty - uy * tx
+    ang = math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), ux * tx + uy * ty + uz * tz)
+    side = (nx * tx + ny * ty + nz * tz) / nn if nn > 0.0 else 0.0
+    side = min(1.0, max(-1.0, side))
+    return ang * EARTH_EQUATORIAL_RADIUS_M, -math.asin(side) * EARTH_EQUATORIAL_RADIUS_M

@@ -17,6 +17,8 @@ from entry_gym.envs._kernels import (
     OBS_HIGH,
     OBS_LOW,
     OBS_SPEC,
+    RANGE_OBS_HIGH,
+    RANGE_OBS_LOW,
     S_BANK,
     S_GATE_MS,
     S_PERIOD,
@@ -28,10 +30,11 @@ from entry_gym.envs._kernels import (
     S_TARGET_M,
     guidance_cycle,
     observe,
+    range_features,
 )
-from entry_gym.envs.dispersions import sample_case, validate_case
+from entry_gym.envs.dispersions import nominal_case, sample_case, validate_case
 from entry_gym.metrics import CostWeights, episode_cost, heat_term, load_term
-from entry_gym.sim.constants import DEG, EARTH_ROTATION_RADS
+from entry_gym.sim.constants import DEG, EARTH_EQUATORIAL_RADIUS_M, EARTH_ROTATION_RADS
 from entry_gym.sim.dynamics import (
     EV_ALTITUDE_ABOVE,
     EV_ALTITUDE_BELOW,
@@ -222,7 +225,13 @@ class EntryGuidanceEnv(gym.Env):
         c = self.config
         self.weights = CostWeights.from_config(c.reward)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
-        self.observation_space = spaces.Box(OBS_LOW, OBS_HIGH, shape=(N_OBS,), dtype=np.float32)
+        self._ranged = c.range_target is not None
+        low, high = OBS_LOW, OBS_HIGH
+        if self._ranged:
+            low = np.concatenate([OBS_LOW, RANGE_OBS_LOW])
+            high = np.concatenate([OBS_HIGH, RANGE_OBS_HIGH])
+        self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        self._obs_low, self._obs_high = low, high
         self._mission = c.mission.to_sim()
         self._vehicle = self._mission.vehicle
         self._aero = self._vehicle.aero.as_array()
@@ -263,8 +272,43 @@ class EntryGuidanceEnv(gym.Env):
         self._cost = 0.0
         self.case: dict | None = None
         self.interface_state: EntryState | None = None
+        self.range_target_unit_ecef: np.ndarray | None = None
+        if self._ranged:
+            self.range_target_unit_ecef = self._target_point()
 
     # ------------------------------------------------------------------ episode set-up
+    def _target_point(self) -> np.ndarray:
+        """Earth-fixed unit vector of the recovery point: downrange/crossrange from the
+        nominal interface point along its air-relative heading (sphere of radius Re)."""
+        x0 = self._start_state(nominal_case())
+        t = x0.time_s
+        th = EARTH_ROTATION_RADS * t
+        c, s = math.cos(th), math.sin(th)
+        rot = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+        r = np.asarray(x0.position_m)
+        v = np.asarray(x0.velocity_ms) - np.array(
+            [-EARTH_ROTATION_RADS * r[1], EARTH_ROTATION_RADS * r[0], 0.0]
+        )
+        u0 = rot @ r / np.linalg.norm(r)
+        vf = rot @ v
+        e_h = vf - (vf @ u0) * u0
+        e_h /= np.linalg.norm(e_h)
+        right = np.cross(e_h, u0)
+        tgt = self.config.range_target
+        a = tgt.downrange_km * 1e3 / EARTH_EQUATORIAL_RADIUS_M
+        b = tgt.crossrange_km * 1e3 / EARTH_EQUATORIAL_RADIUS_M
+        p1 = math.cos(a) * u0 + math.sin(a) * e_h
+        p = math.cos(b) * p1 + math.sin(b) * right
+        return p / np.linalg.norm(p)
+
+    def _observation(self) -> np.ndarray:
+        if not self._ranged:
+            return self._obs.copy()
+        rtg, xr = range_features(self._st[S_T], self._y, self.range_target_unit_ecef)
+        extra = np.array([rtg / 1e6, xr / 1e5], dtype=np.float32)
+        extra = np.clip(extra, RANGE_OBS_LOW, RANGE_OBS_HIGH)
+        return np.concatenate([self._obs, extra])
+
     def _start_state(self, case: dict) -> EntryState:
         c = self.config
         disp = Dispersion(cl_scale=case["cl_scale"], cd_scale=case["cd_scale"],
@@ -353,7 +397,7 @@ class EntryGuidanceEnv(gym.Env):
         info = {"cost": 0.0, "heat": 0.0, "load": 0.0, "miss": 0.0, "failure": 0.0,
                 "outcome": None, "time_s": 0.0, "altitude_m": h, "speed_ms": vr,
                 "bank_deg": st[S_BANK] / DEG, "case": case}  # fmt: skip
-        return self._obs.copy(), info
+        return self._observation(), info
 
     def _record(self, h: float, vr: float) -> None:
         i = self._n_hist
@@ -398,6 +442,9 @@ class EntryGuidanceEnv(gym.Env):
         outcome = None
         if terminated or truncated:
             outcome = _STATUS_OUTCOME[status] if terminated else "timeout"
+            rmiss = None
+            if self._ranged and outcome == "gate":
+                rmiss = range_features(st[S_T], self._y, self.range_target_unit_ecef)[0]
             terms = episode_cost(
                 self._peaks[PK_HEAT_FLUX_INDICATOR],
                 self._peaks[PK_DRAG_LOAD_G],
@@ -405,6 +452,7 @@ class EntryGuidanceEnv(gym.Env):
                 c.target_altitude_m,
                 outcome,
                 w,
+                rmiss,
             )
             heat, load = terms["heat"], terms["load"]
             miss, failure = terms["miss"], terms["failure"]
@@ -421,7 +469,7 @@ class EntryGuidanceEnv(gym.Env):
         if outcome is not None:
             self._done = True
             info.update(self._final_info(outcome, h, vr, terms))
-        return self._obs.copy(), float(reward), bool(terminated), bool(truncated), info
+        return self._observation(), float(reward), bool(terminated), bool(truncated), info
 
     def _final_info(self, outcome: str, h: float, vr: float, terms: dict) -> dict:
         y = self._y
@@ -430,6 +478,8 @@ class EntryGuidanceEnv(gym.Env):
         fpa = float(self._obs[2]) * 10.0
         return {
             "J": terms["J"],
+            "range": terms["range"],
+            "range_miss_m": terms["range_miss_m"],
             "abs_altitude_miss_m": terms["abs_altitude_miss_m"],
             "peak_heat_flux_indicator": float(self._peaks[PK_HEAT_FLUX_INDICATOR]),
             "peak_drag_load_g": float(self._peaks[PK_DRAG_LOAD_G]),
@@ -497,3 +547,40 @@ def _replace_mass(vehicle, mass_kg: float):
 
 
 OBSERVATION_TABLE = OBS_SPEC
+
+
+class EntryGuidanceRangeEnv(EntryGuidanceEnv):
+    """``EntryGuidanceRange-v0``: the same env with a recovery point to reach (landing site).
+
+    Everything of :class:`EntryGuidanceEnv` holds, with these differences:
+
+    * a recovery point ``range_target`` (default 2050 km downrange, 0 km crossrange from the
+      nominal interface point along its heading; fixed on the Earth for every case). The
+      nominal fixed banks reach the gate 2311 km (bank 0) to 1764 km (bank 90 deg) downrange,
+      so the target sits mid-footprint;
+    * J gains the term ``w_range * d / ref_range_m`` (defaults 1 and 5000 m), d the great-
+      circle distance from the gate point to the target (failed endings: 3000 km); the
+      altitude-miss term stays;
+    * the observation gains two entries (16 in all):
+
+      | Num | Quantity                                   | Unit | Scaling | Bounds     |
+      |-----|--------------------------------------------|------|---------|------------|
+      | 14  | range to go (great circle to the target)   | m    | / 1e6   | [0, 20]    |
+      | 15  | crossrange of the target, right positive   | m    | / 1e5   | [-50, 50]  |
+
+    Pick ``EntryGuidance-v0`` to study the load/heating/altitude trade of the entry itself;
+    pick this one when the question is landing-site accuracy (the task real capsule guidance
+    flies), at the price of a harder, longer-horizon credit assignment for RL.
+    """
+
+    def __init__(self, config=None, render_mode=None, **overrides):
+        if config is None and "range_target" not in overrides:
+            overrides.setdefault("range_target", {"downrange_km": 2050.0, "crossrange_km": 0.0})
+        rw = dict(overrides.pop("reward", {}) or {})
+        if config is None:
+            rw.setdefault("w_range", 1.0)
+        if rw:
+            overrides["reward"] = rw
+        super().__init__(config, render_mode=render_mode, **overrides)
+        if self.config.range_target is None:
+            raise ConfigError("EntryGuidanceRange-v0 needs a range_target")

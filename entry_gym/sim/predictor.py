@@ -9,9 +9,10 @@ fails to reduce the error, clamped to [sigma_min, sigma_max] (FNPEG-style one-pa
 Lu 2014; Apollo/MSL-style numerical prediction).
 
 Terminal error (``mode``): ``MODE_ALTITUDE``: predicted gate altitude minus the target altitude
-[m]; ``MODE_RANGE``: predicted great-circle distance flown from the current point to the gate
-point minus the distance to the target [m] (positive: overshoot), target given as an
-Earth-fixed unit vector.
+[m]; target given as an
+``MODE_RANGE``: the along-track error, i.e. how far past (positive) or
+short of the target the predicted gate point lies along the great circle from the current point
+to the target (its crossrange does not count; the lateral logic handles that).
 """
 
 from __future__ import annotations
@@ -103,8 +104,17 @@ def predict(t0, y0, bank_now, bank_cmd, t_max, step_s, mode, target, events, p, 
     if mode == MODE_ALTITUDE:
         out[PR_ERROR] = h - target[0]
     else:
-        to_go = _angle(ux, uy, uz, target[0], target[1], target[2]) * EARTH_EQUATORIAL_RADIUS_M
-        out[PR_ERROR] = flown - to_go
+        # along-track error: the end point's angle along the great circle from the start
+        # towards the target, minus the angle to the target (crossrange does not count)
+        tx, ty, tz = target[0], target[1], target[2]
+        nx, ny, nz = uy * tz - uz * ty, uz * tx - ux * tz, ux * ty - uy * tx
+        nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+        nx, ny, nz = nx / nn, ny / nn, nz / nn
+        # in-plane direction towards the target at the start: e = n x u
+        ex, ey, ez = ny * uz - nz * uy, nz * ux - nx * uz, nx * uy - ny * ux
+        along = math.atan2(fx * ex + fy * ey + fz * ez, fx * ux + fy * uy + fz * uz)
+        to_go = _angle(ux, uy, uz, tx, ty, tz)
+        out[PR_ERROR] = (along - to_go) * EARTH_EQUATORIAL_RADIUS_M
     return status
 
 
