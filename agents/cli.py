@@ -50,7 +50,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             cfg = cfg.model_copy(update=upd)
         run = Path(args.out) if args.out else Path("runs") / f"{cfg.name}_seed{cfg.seed}"
     run.mkdir(parents=True, exist_ok=True)
-    write_run_metadata(run)
+    write_run_metadata(run, argv=args.argv)
     write_resolved(cfg, run)
     print(f"training {cfg.name}: {cfg.n_timesteps} timesteps, {cfg.n_envs} envs, seed "
           f"{cfg.seed} -> {run}")  # fmt: skip
@@ -98,7 +98,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         return 2
     specs = args.policy or ["fixed:0", "fixed:15", "fixed:45"]
     out = Path(args.out)
-    write_run_metadata(out, env_cfg.model_dump())
+    write_run_metadata(out, env_cfg.model_dump(), args.argv)
     t0 = time.perf_counter()
     try:
         summary = evaluate_policies(specs, cases, env_cfg, out, progress=not args.no_progress,
@@ -131,7 +131,7 @@ def cmd_make_cases(args: argparse.Namespace) -> int:
         cases = [sample_case(env_cfg.dispersions, rng) for _ in range(args.n)]
         meta = {"dispersions": env_cfg.dispersions.model_dump(), "seed": args.seed}
     meta["env"] = env_cfg.name
-    meta["command"] = " ".join(["entry-gym", *sys.argv[1:]])
+    meta["command"] = " ".join(["entry-gym", *args.argv])
     p = write_case_file(args.out, cases, meta)
     print(f"wrote {len(cases)} cases to {p}")
     return 0
@@ -147,7 +147,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from entry_gym.sim import simulate_mission
 
     out = Path(args.out)
-    write_run_metadata(out)
+    write_run_metadata(out, argv=args.argv)
     mission_cfg = load_config(REPO_ROOT / "configs/mission/leo400_deboost165.yaml", "mission")
     traj = simulate_mission(mission_cfg)
     (out / "mission").mkdir(parents=True, exist_ok=True)

@@ -85,7 +85,8 @@ def _make_callbacks(cfg: TrainConfig, run: Path, eval_cases: list[dict], stop_fl
 
         def _init_callback(self) -> None:
             every = cfg.eval.every_timesteps
-            self.next_eval = (self.num_timesteps // every + 1) * every
+            # the callback's own num_timesteps is only set on the first step: use the model's
+            self.next_eval = (self.model.num_timesteps // every + 1) * every
             if self.curve.is_file():
                 with self.curve.open() as fh:
                     rows = list(csv.DictReader(fh))

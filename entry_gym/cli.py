@@ -16,10 +16,16 @@ from pathlib import Path
 from entry_gym import __version__
 
 
-def write_run_metadata(out: Path, config_dump: dict | None = None) -> None:
-    """Write the exact command, the package version and the resolved config beside outputs."""
+def write_run_metadata(
+    out: Path, config_dump: dict | None = None, argv: list[str] | None = None
+) -> None:
+    """Write the exact command, the package version and the resolved config beside outputs.
+
+    ``argv``: the arguments given to :func:`main` (default ``sys.argv[1:]``).
+    """
     out.mkdir(parents=True, exist_ok=True)
-    (out / "command.txt").write_text(shlex.join(["entry-gym", *sys.argv[1:]]) + "\n")
+    args = list(argv) if argv is not None else sys.argv[1:]
+    (out / "command.txt").write_text(shlex.join(["entry-gym", *args]) + "\n")
     (out / "version.txt").write_text(f"entry-gym {__version__}\n")
     if config_dump is not None:
         import yaml
@@ -53,7 +59,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     traj = simulate_mission(cfg)
     wall = time.perf_counter() - t0
     out = Path(args.out)
-    write_run_metadata(out, cfg.model_dump())
+    write_run_metadata(out, cfg.model_dump(), args.argv)
     traj.to_csv(out / "trajectory.csv")
     summary = traj.summary()
     summary["config"] = str(args.config)
@@ -106,6 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
+    args.argv = list(argv) if argv is not None else sys.argv[1:]
     from entry_gym.config import ConfigError
 
     try:

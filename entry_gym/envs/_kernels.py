@@ -101,14 +101,17 @@ def observe(st, y, p, aero_table, dpert, peaks, obs):
 
 @njit
 def guidance_cycle(
-    st, y, bank_cmd_rad, t_end, events, p, aero_table, dpert, rec_t, rec_y, rec_b, peaks, obs
-):
+    st, y, bank_cmd_rad, t_end, events, p, aero_table, dpert, rec_t, rec_y, rec_b, peaks, obs,
+    hist, i_hist,
+):  # fmt: skip
     """Fly one guidance cycle with bank command ``bank_cmd_rad`` until ``t_end`` or an event.
 
-    Updates ``st`` (time, bank), ``y`` (state), ``peaks`` and ``obs`` in place.
+    Updates ``st`` (time, bank), ``y`` (state), ``peaks``, ``obs`` and row ``i_hist`` of
+    ``hist`` (time since interface, altitude, speed, bank) in place.
 
     Returns:
-        (status, altitude_m, speed_rel_ms): status as :func:`propagate` returns it.
+        (status, altitude_m, speed_rel_ms, time_since_interface_s, bank_rad,
+        peak_heat_flux_indicator, peak_drag_load_g); status as :func:`propagate` returns it.
     """
     p[P_BANK0_RAD] = st[S_BANK]
     p[P_BANK_CMD_RAD] = bank_cmd_rad
@@ -124,7 +127,13 @@ def guidance_cycle(
     for i in range(y.shape[0]):
         y[i] = rec_y[k, i]
     h, vr = observe(st, y, p, aero_table, dpert, peaks, obs)
-    return status, h, vr
+    t_rel = st[S_T] - st[S_T_INTERFACE]
+    if i_hist < hist.shape[0]:
+        hist[i_hist, 0] = t_rel
+        hist[i_hist, 1] = h
+        hist[i_hist, 2] = vr
+        hist[i_hist, 3] = st[S_BANK]
+    return status, h, vr, t_rel, st[S_BANK], peaks[0], peaks[1]
 
 
 RANGE_OBS_SPEC = (

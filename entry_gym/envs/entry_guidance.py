@@ -33,7 +33,7 @@ from entry_gym.envs._kernels import (
     range_features,
 )
 from entry_gym.envs.dispersions import nominal_case, sample_case, validate_case
-from entry_gym.metrics import CostWeights, episode_cost, heat_term, load_term
+from entry_gym.metrics import CostWeights, episode_cost
 from entry_gym.sim.constants import DEG, EARTH_EQUATORIAL_RADIUS_M, EARTH_ROTATION_RADS
 from entry_gym.sim.dynamics import (
     EV_ALTITUDE_ABOVE,
@@ -268,6 +268,11 @@ class EntryGuidanceEnv(gym.Env):
         self._max_steps = int(math.ceil(c.max_flight_time_s / c.guidance_period_s)) + 2
         self._hist = np.zeros((self._max_steps + 1, 4))  # t, altitude, speed, bank
         self._n_hist = 0
+        self._period = c.guidance_period_s
+        self._max_t = c.max_flight_time_s
+        self._t_stop = 0.0
+        self._k_heat = self.weights.w_heat / self.weights.ref_heat
+        self._k_load = self.weights.w_load / self.weights.ref_load_g
         self._done = True
         self._cost = 0.0
         self.case: dict | None = None
@@ -388,6 +393,7 @@ class EntryGuidanceEnv(gym.Env):
         st[S_T_INTERFACE] = x0.time_s
         st[S_BANK] = self.config.initial_bank_deg * DEG
         h, vr = observe(st, self._y, self._p, self._aero, self._dpert, self._peaks, self._obs)
+        self._t_stop = st[S_T_INTERFACE] + self._max_t
         self._n_hist = 0
         self._record(h, vr)
         self._done = False
@@ -410,62 +416,59 @@ class EntryGuidanceEnv(gym.Env):
             self._n_hist = i + 1
 
     # ------------------------------------------------------------------ stepping
-    def step(self, action):
+    def step(self, action):  # noqa: C901 - one flat hot path
         if self._done:
             raise gym.error.ResetNeeded(
                 "EntryGuidance-v0: step() called after the episode ended; call reset() first"
             )
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape[0] != 1:
-            raise ValueError(f"action must have shape (1,), got {np.shape(action)}")
-        a0 = float(a[0])
+        if type(action) is np.ndarray and action.shape == (1,):
+            a0 = float(action[0])
+        else:
+            a = np.asarray(action, dtype=np.float64).reshape(-1)
+            if a.shape[0] != 1:
+                raise ValueError(f"action must have shape (1,), got {np.shape(action)}")
+            a0 = float(a[0])
         if not math.isfinite(a0):
             raise ValueError(
                 f"action holds a non-finite value ({a0}); expected a number in [-1, 1]"
             )
-        a0 = min(1.0, max(-1.0, a0))
+        a0 = 1.0 if a0 > 1.0 else (-1.0 if a0 < -1.0 else a0)  # clip to the action space
         st = self._st
-        c = self.config
-        t_end = min(st[S_T] + st[S_PERIOD], st[S_T_INTERFACE] + c.max_flight_time_s)
-        status, h, vr = guidance_cycle(
+        t_end = min(st[S_T] + self._period, self._t_stop)
+        status, h, vr, t_rel, bank, pk_heat, pk_load = guidance_cycle(
             st, self._y, a0 * math.pi, t_end, self._events, self._p, self._aero, self._dpert,
-            self._rec_t, self._rec_y, self._rec_b, self._peaks, self._obs,
+            self._rec_t, self._rec_y, self._rec_b, self._peaks, self._obs, self._hist,
+            self._n_hist,
         )  # fmt: skip
-        self._record(h, vr)
-        w = self.weights
-        heat = heat_term(self._peaks[PK_HEAT_FLUX_INDICATOR], w)
-        load = load_term(self._peaks[PK_DRAG_LOAD_G], w)
+        if self._n_hist < self._hist.shape[0]:
+            self._n_hist += 1
+        heat = self._k_heat * pk_heat
+        load = self._k_load * pk_load
         terminated = status >= 0
-        truncated = (not terminated) and (st[S_T] - st[S_T_INTERFACE] >= c.max_flight_time_s - 1e-9)
+        truncated = (not terminated) and t_rel >= self._max_t - 1e-9
         miss = 0.0
         failure = 0.0
         outcome = None
         if terminated or truncated:
+            c = self.config
             outcome = _STATUS_OUTCOME[status] if terminated else "timeout"
             rmiss = None
             if self._ranged and outcome == "gate":
                 rmiss = range_features(st[S_T], self._y, self.range_target_unit_ecef)[0]
-            terms = episode_cost(
-                self._peaks[PK_HEAT_FLUX_INDICATOR],
-                self._peaks[PK_DRAG_LOAD_G],
-                h if outcome == "gate" else None,
-                c.target_altitude_m,
-                outcome,
-                w,
-                rmiss,
-            )
+            terms = episode_cost(pk_heat, pk_load, h if outcome == "gate" else None,
+                                 c.target_altitude_m, outcome, self.weights, rmiss)  # fmt: skip
             heat, load = terms["heat"], terms["load"]
             miss, failure = terms["miss"], terms["failure"]
             new_cost = terms["J"]
         else:
+            if status < 0 and status != STATUS_TIME_END:
+                raise RuntimeError(f"integration failed with status {status}")
             new_cost = heat + load
-        if status < 0 and status != STATUS_TIME_END:
-            raise RuntimeError(f"integration failed with status {status}")
-        reward = -(new_cost - self._cost)
+        reward = self._cost - new_cost
         self._cost = new_cost
         info = {"cost": new_cost, "heat": heat, "load": load, "miss": miss, "failure": failure,
-                "outcome": outcome, "time_s": st[S_T] - st[S_T_INTERFACE], "altitude_m": h,
-                "speed_ms": vr, "bank_deg": st[S_BANK] / DEG}  # fmt: skip
+                "outcome": outcome, "time_s": t_rel, "altitude_m": h, "speed_ms": vr,
+                "bank_deg": bank / DEG}  # fmt: skip
         if outcome is not None:
             self._done = True
             info.update(self._final_info(outcome, h, vr, terms))

@@ -1,0 +1,141 @@
+"""Predictor-corrector benchmark: guidance call time and full-set accuracy.
+
+    python benchmarks/bench_pc.py [--cases agents/cases/dispersed_200.json]
+
+1. Guidance call time of the PC on EntryGuidance-v0 over every solving cycle (not holding, not
+   frozen) of 5 nominal + 5 dispersed episodes; the process's first solving call (JIT load of
+   the compiled predictor) is left out and shown on its own. Iterations (predictions) per call.
+2. PC on EntryGuidance-v0 over all cases: J, |altitude miss|, outcomes; nominal |miss|.
+3. PC on EntryGuidanceRange-v0: nominal landing-site miss and its distribution over the cases.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+from agents.evaluate import fly_cases
+from agents.predictor_corrector import PredictorCorrectorPolicy
+from entry_gym.envs import EntryGuidanceEnv
+from entry_gym.envs.dispersions import nominal_case, read_case_file
+from entry_gym.envs.entry_guidance import EntryGuidanceRangeEnv
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def timed_episode(env, pol, case, calls, first):
+    """Fly one case timing every guidance call; appends (seconds, iterations) of solving
+    cycles to ``calls``; ``first`` (a one-element list) receives the process's first one."""
+    obs, _ = env.reset(options={"case": case})
+    pol.reset_episode(env)
+    while True:
+        t0 = time.perf_counter()
+        a, _ = pol.predict(obs)
+        dt = time.perf_counter() - t0
+        lc = pol.last_call
+        if not lc["holding"] and not lc["frozen"]:
+            if not first:
+                first.append(dt)
+            else:
+                calls.append((dt, lc["iterations"]))
+        obs, _, term, trunc, info = env.step(a)
+        if term or trunc:
+            return info
+
+
+def fly_range(env, pol, case):
+    obs, _ = env.reset(options={"case": case})
+    pol.reset_episode(env)
+    while True:
+        a, _ = pol.predict(obs)
+        obs, _, term, trunc, info = env.step(a)
+        if term or trunc:
+            return info
+
+
+def stats(v):
+    v = np.asarray(v, dtype=float)
+    return {"mean": v.mean(), "median": np.median(v), "p95": np.percentile(v, 95), "max": v.max()}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", default=str(ROOT / "agents" / "cases" / "dispersed_200.json"))
+    args = ap.parse_args()
+    cases, _ = read_case_file(args.cases)
+    print(f"# PC benchmark ({platform.processor() or platform.machine()}, "
+          f"{os.cpu_count()} CPUs, {len(cases)} cases from {Path(args.cases).name})\n")  # fmt: skip
+
+    # 1. guidance call time
+    env = EntryGuidanceEnv()
+    pol = PredictorCorrectorPolicy()
+    calls, first = [], []
+    t0 = time.perf_counter()
+    for c in [nominal_case()] * 5 + cases[:5]:
+        timed_episode(env, pol, c, calls, first)
+    wall = time.perf_counter() - t0
+    ms = np.array([c[0] for c in calls]) * 1e3
+    it = np.array([c[1] for c in calls])
+    s = stats(ms)
+    print("## Guidance call time, EntryGuidance-v0 (5 nominal + 5 dispersed episodes)\n")
+    print("| solving calls | median [ms] | p95 [ms] | max [ms] | mean [ms] | first call "
+          "(JIT load) [ms] |")  # fmt: skip
+    print("|---|---|---|---|---|---|")
+    print(f"| {len(ms)} | {s['median']:.3f} | {s['p95']:.3f} | {s['max']:.3f} | {s['mean']:.3f} "
+          f"| {first[0] * 1e3:.1f} |")  # fmt: skip
+    print(f"\n10 episodes in {wall:.2f} s wall (env stepping included).\n")
+    print("| iterations per call | mean | median | p95 | max | calls > 6 |")
+    print("|---|---|---|---|---|---|")
+    si = stats(it)
+    print(f"| predictions | {si['mean']:.2f} | {si['median']:.0f} | {si['p95']:.0f} "
+          f"| {si['max']:.0f} | {int(np.sum(it > 6))} |\n")  # fmt: skip
+
+    # 2. full set on EntryGuidance-v0
+    cfg = EntryGuidanceEnv().config
+    pol = PredictorCorrectorPolicy()
+    t0 = time.perf_counter()
+    rows, _ = fly_cases(pol, cfg, cases)
+    wall = time.perf_counter() - t0
+    nom_rows, _ = fly_cases(PredictorCorrectorPolicy(), cfg, [nominal_case()])
+    j = stats([r["J"] for r in rows])
+    m = stats([r["abs_altitude_miss_m"] for r in rows])
+    out = {}
+    for r in rows:
+        out[r["outcome"]] = out.get(r["outcome"], 0) + 1
+    print(f"## PC on EntryGuidance-v0, {len(rows)} dispersed cases ({wall:.1f} s)\n")
+    print("| J mean | J p95 | abs miss mean [m] | median [m] | p95 [m] | max [m] | outcomes "
+          "| nominal abs miss [m] | nominal J |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|")
+    print(f"| {j['mean']:.3f} | {j['p95']:.3f} | {m['mean']:.1f} | {m['median']:.1f} "
+          f"| {m['p95']:.1f} | {m['max']:.1f} | {out} "
+          f"| {nom_rows[0]['abs_altitude_miss_m']:.1f} | {nom_rows[0]['J']:.3f} |\n")  # fmt: skip
+
+    # 3. range variant
+    env = EntryGuidanceRangeEnv()
+    pol = PredictorCorrectorPolicy()
+    nom = fly_range(env, pol, nominal_case())
+    t0 = time.perf_counter()
+    infos = [fly_range(env, pol, c) for c in cases]
+    wall = time.perf_counter() - t0
+    rm = stats([i["range_miss_m"] for i in infos])
+    am = stats([i["abs_altitude_miss_m"] for i in infos])
+    jr = stats([i["J"] for i in infos])
+    out = {}
+    for i in infos:
+        out[i["outcome"]] = out.get(i["outcome"], 0) + 1
+    print(f"## PC on EntryGuidanceRange-v0, {len(infos)} dispersed cases ({wall:.1f} s)\n")
+    print("| nominal range miss [m] | range miss mean [m] | median [m] | p95 [m] | max [m] "
+          "| abs alt miss mean [m] | J mean | outcomes |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|")
+    print(f"| {nom['range_miss_m']:.0f} | {rm['mean']:.0f} | {rm['median']:.0f} "
+          f"| {rm['p95']:.0f} | {rm['max']:.0f} | {am['mean']:.0f} | {jr['mean']:.3f} "
+          f"| {out} |")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()

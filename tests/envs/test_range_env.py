@@ -1,0 +1,135 @@
+"""``EntryGuidanceRange-v0``: API, cost with the range term, and the PC's landing accuracy."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from agents.predictor_corrector import PredictorCorrectorPolicy
+from entry_gym.envs.dispersions import nominal_case, read_case_file
+
+ENV_ID = "entry_gym:EntryGuidanceRange-v0"
+CASES = Path(__file__).resolve().parents[2] / "agents" / "cases" / "dispersed_200.json"
+
+
+def make(**kw):
+    return gym.make(ENV_ID, **kw).unwrapped
+
+
+def fly(env, policy, case):
+    """``policy``: a PredictorCorrectorPolicy or a constant action. Returns
+    (final info, observations, return)."""
+    obs, _ = env.reset(options={"case": case})
+    if isinstance(policy, PredictorCorrectorPolicy):
+        policy.reset_episode(env)
+    observations = [obs]
+    ret = 0.0
+    while True:
+        if isinstance(policy, PredictorCorrectorPolicy):
+            a, _ = policy.predict(obs)
+        else:
+            a = np.array([policy], dtype=np.float32)
+        obs, r, term, trunc, info = env.step(a)
+        observations.append(obs)
+        ret += r
+        if term or trunc:
+            return info, np.array(observations), ret
+
+
+@pytest.fixture(scope="module")
+def cases():
+    return read_case_file(CASES)[0]
+
+
+def test_check_env_passes():
+    env = make()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no checker warning either
+        check_env(env, skip_render_check=True)
+
+
+def test_observation_has_16_entries_inside_the_space():
+    env = make()
+    assert env.observation_space.shape == (16,)
+    obs, _ = env.reset(options={"case": nominal_case()})
+    assert obs.shape == (16,) and obs.dtype == np.float32
+    assert env.observation_space.contains(obs)
+    assert obs[14] == pytest.approx(2.05, abs=1e-6)  # 2050 km to go at the interface
+    assert abs(obs[15]) < 1e-6  # the nominal target lies in the interface plane
+    info, observations, _ = fly(env, 0.3, nominal_case())
+    assert all(env.observation_space.contains(o) for o in observations)
+
+
+def test_return_is_minus_j_with_the_range_term():
+    env = make()
+    w = env.weights
+    assert w.w_range == 1.0 and w.ref_range_m == 5000.0
+    info, _, ret = fly(env, 0.0, nominal_case())
+    assert info["outcome"] == "gate"
+    assert ret == pytest.approx(-info["J"], abs=1e-9)
+    assert info["range"] == pytest.approx(w.w_range * info["range_miss_m"] / w.ref_range_m)
+    parts = info["heat"] + info["load"] + info["miss"] + info["range"] + info["failure"]
+    assert info["J"] == pytest.approx(parts, abs=1e-12)
+
+
+def test_fixed_lift_up_overshoots_the_target():
+    env = make()
+    info, observations, _ = fly(env, 0.0, nominal_case())
+    rtg = observations[:, 14] * 1e6
+    # measured: 262.7 km past the target; the unsigned range to go dips to ~21 km as the
+    # vehicle passes it, then grows again to the miss at the gate
+    assert info["range_miss_m"] > 100e3
+    assert rtg.min() < 50e3
+    assert rtg[-1] == pytest.approx(info["range_miss_m"], rel=1e-5)
+    assert np.argmin(rtg) < len(rtg) - 10
+
+
+def test_failed_ending_charges_failure_range():
+    env = make(floor_altitude_m=20000.0)  # lift down reaches the gate at 19.3 km: floor first
+    info, _, ret = fly(env, 1.0, nominal_case())
+    w = env.weights
+    assert info["outcome"] == "floor"
+    assert info["range_miss_m"] == w.failure_range_m == 3.0e6
+    assert info["range"] == pytest.approx(w.w_range * w.failure_range_m / w.ref_range_m)
+    assert ret == pytest.approx(-info["J"], abs=1e-9)
+
+
+def test_target_point_is_the_same_for_every_case(cases):
+    env = make()
+    t0 = env.range_target_unit_ecef.copy()
+    assert np.linalg.norm(t0) == pytest.approx(1.0)
+    for c in (cases[0], cases[5], nominal_case()):
+        env.reset(options={"case": c})
+        assert np.array_equal(env.range_target_unit_ecef, t0)
+    env.reset(seed=3)
+    assert np.array_equal(env.range_target_unit_ecef, t0)
+    assert np.array_equal(make().range_target_unit_ecef, t0)
+
+
+def test_pc_nominal_landing_miss():
+    env = make()
+    pol = PredictorCorrectorPolicy()
+    info, observations, ret = fly(env, pol, nominal_case())
+    assert pol.mode == 1  # MODE_RANGE
+    assert info["outcome"] == "gate"
+    assert info["range_miss_m"] <= 2000.0  # measured 1489 m
+    assert ret == pytest.approx(-info["J"], abs=1e-9)
+    assert np.all(np.isfinite(observations))
+
+
+def test_pc_dispersed_first_20_landing_miss(cases):
+    env = make()
+    pol = PredictorCorrectorPolicy()
+    misses = []
+    for c in cases[:20]:
+        info, _, _ = fly(env, pol, c)
+        assert info["outcome"] == "gate"
+        assert math.isfinite(info["range_miss_m"])
+        misses.append(info["range_miss_m"])
+    assert np.percentile(misses, 95) <= 10e3  # measured 2.68 km (max 2.79 km)
