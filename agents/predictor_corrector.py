@@ -22,7 +22,8 @@ Each guidance cycle (after the hold):
    bank-rate limit.
 
 Hold: until the sensed drag exceeds ``drag_threshold_g`` the entry bank ``entry_bank_deg`` is
-held; freeze: below ``gate_speed + freeze_margin_ms`` the last command is held.
+held; no new reversal below ``gate_speed + reversal_lockout_ms``; freeze: below
+``gate_speed + freeze_margin_ms`` the last command is held.
 """
 
 from __future__ import annotations
@@ -66,7 +67,35 @@ class PCSettings:
     load_limit_g: float | None = None
     deadband_interface_km: float = 15.0
     deadband_gate_km: float = 1.0
+    reversal_lockout_ms: float = 300.0
     lateral: bool = True
+
+
+_BOOL = {"true": True, "1": True, "yes": True, "on": True,
+         "false": False, "0": False, "no": False, "off": False}  # fmt: skip
+
+
+def _parse_setting(spec: str, key: str, text: str):
+    """Parse one ``key=value`` of a ``pc:`` spec by the type of the setting's default."""
+    from agents.policies import PolicySpecError
+
+    default = getattr(PCSettings(), key)
+    t = text.strip().lower()
+    try:
+        if t == "none" and key == "load_limit_g":
+            return None
+        if isinstance(default, bool):
+            if t not in _BOOL:
+                raise ValueError(text)
+            return _BOOL[t]
+        if isinstance(default, int):
+            return int(text)
+        return float(text)
+    except ValueError:
+        raise PolicySpecError(
+            f"policy spec {spec!r}: {key}={text!r} is not a valid "
+            f"{type(default).__name__ if default is not None else 'float'}"
+        ) from None
 
 
 class PredictorCorrectorPolicy:
@@ -98,9 +127,7 @@ class PredictorCorrectorPolicy:
 
                     raise PolicySpecError(f"policy spec {spec!r}: unknown setting {k!r}; "
                                           f"allowed: {', '.join(fields)}")  # fmt: skip
-                typ = type(getattr(PCSettings(), k))
-                kw[k] = None if v.lower() == "none" else (typ(v) if typ is not type(None) else
-                                                         float(v))  # fmt: skip
+                kw[k] = _parse_setting(spec, k, v)
         return cls(PCSettings(**kw), name=spec)
 
     # ----------------------------------------------------------------------------------
@@ -223,7 +250,7 @@ class PredictorCorrectorPolicy:
             self.last_call = info
             return self.frozen_cmd
         # lateral logic first (the prediction flies the chosen sign)
-        if s.lateral:
+        if s.lateral and vr > st[S_GATE_MS] + s.reversal_lockout_ms:
             xr = self.lateral_error_m()
             db = self.deadband_m(vr)
             new_sign = self.sign

@@ -167,6 +167,8 @@ def solve_bank_magnitude(t0, y0, bank_now, sign, guess, sigma_min, sigma_max, to
     else:
         hi = min(hi, x1)
     best_x, best_f, best_l = (x1, f1, l1) if abs(f1) < abs(f0) else (x0, f0, l0)
+    tried_min = x0 <= sigma_min or x1 <= sigma_min
+    tried_max = x0 >= sigma_max or x1 >= sigma_max
     # saturation: the whole range is on one side
     if f1 > 0.0 and x1 >= sigma_max:
         result[0], result[1], result[2], result[3], result[4] = x1, f1, it, 1.0, l1
@@ -176,17 +178,35 @@ def solve_bank_magnitude(t0, y0, bank_now, sign, guess, sigma_min, sigma_max, to
         return result
     while it < max_iter and abs(best_f) > tol_m:
         use_bisect = True
+        x2 = 0.5 * (lo + hi)
+        narrow = (hi - lo) < 0.5 * (sigma_max - sigma_min)
         if f1 != f0 and abs(f1) < 1e5 and abs(f0) < 1e5:
-            x2 = x1 - f1 * (x1 - x0) / (f1 - f0)
-            if lo < x2 < hi:
+            xs = x1 - f1 * (x1 - x0) / (f1 - f0)
+            if lo < xs < hi:
+                x2 = xs
                 use_bisect = False
-        if use_bisect:
-            if hi - lo < 1e-6:
-                break
-            # when the upper end was never tried, probe it (saturation check)
-            x2 = 0.5 * (lo + hi)
+            elif narrow and xs >= hi and hi >= sigma_max and not tried_max:
+                # the secant points past an untried limit of a narrowed bracket: probe the
+                # limit itself (saturation check) instead of bisecting towards it
+                x2 = sigma_max
+                use_bisect = False
+            elif narrow and xs <= lo and lo <= sigma_min and not tried_min:
+                x2 = sigma_min
+                use_bisect = False
+        if use_bisect and hi - lo < 1e-6:
+            break
         f2, l2 = err_of(x2)
         it += 1
+        if x2 >= sigma_max:
+            tried_max = True
+            if f2 > 0.0:  # even the largest magnitude leaves the error positive
+                result[0], result[1], result[2], result[3], result[4] = x2, f2, it, 1.0, l2
+                return result
+        if x2 <= sigma_min:
+            tried_min = True
+            if f2 <= 0.0:  # even the smallest magnitude leaves it negative
+                result[0], result[1], result[2], result[3], result[4] = x2, f2, it, -1.0, l2
+                return result
         if f2 > 0.0:
             lo = x2
         else:

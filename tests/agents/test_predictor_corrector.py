@@ -101,7 +101,6 @@ def test_corrector_converges_quickly_while_feasible(nominal_flight):
 # tests/sim/test_predictor.py): after the late reversal at t = 300 s (1208 m/s) the roll through
 # lift-up leaves +63 m at every bank >= 30 deg; the solver bisects towards sigma_max without ever
 # evaluating it, spends all 12 iterations and reports saturated = 0 instead of +1.
-@pytest.mark.xfail(strict=True, reason="unreachable target after late reversal: 12 iterations")
 def test_corrector_iterations_at_most_6_after_first(nominal_flight):
     _, _, recs, _ = nominal_flight
     assert all(r["iterations"] <= 6 for r in _solving(recs)[1:])
@@ -214,9 +213,6 @@ def test_make_policy_specs():
 # bool(v), and bool("False") is True, so ``pc:lateral=False`` (or =0) keeps the lateral logic
 # on. Fix: for typ is bool, map v.lower() in {"1", "true", "yes", "on"} / {"0", "false", "no",
 # "off"} and raise PolicySpecError otherwise.
-@pytest.mark.xfail(
-    strict=True, reason="bool('False') is True in PredictorCorrectorPolicy.from_spec"
-)
 def test_make_policy_bool_setting_false():
     assert make_policy("pc:lateral=False").s.lateral is False
 

@@ -192,7 +192,6 @@ def test_unreachable_targets_never_give_nan(nominal, guess_deg):
 # still sigma_min (resp. hi still sigma_max) and that bound was never evaluated, evaluate the
 # bound itself (x2 = sigma_min / sigma_max) and return saturated -1 / +1 when its error keeps the
 # sign; or flag saturation at the end from the bracket (hi == sigma_max untouched and best_f > 0).
-@pytest.mark.xfail(strict=True, reason="solver does not flag saturation from an interior guess")
 @pytest.mark.parametrize(
     "target_m,guess_deg,expect", [(40000.0, 90.0, -1), (15000.0, 0.0, 1), (15000.0, 60.0, 1)]
 )
