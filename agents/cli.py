@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -165,7 +166,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     cases = cases[: args.n_cases]
     specs = ["fixed:0", "fixed:15", "fixed:45"]
     if (PRETRAINED / "model.zip").is_file():
-        specs.append(f"ppo:{PRETRAINED}")
+        rel = os.path.relpath(PRETRAINED)
+        specs.append(f"ppo:{rel if len(rel) < len(str(PRETRAINED)) else PRETRAINED}")
     if not args.no_pc:
         specs.append("pc")
     print(

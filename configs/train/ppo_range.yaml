@@ -4,7 +4,7 @@ name: ppo_entry_range
 algo: ppo
 env: ../env/entry_guidance_range.yaml      # the env config (dispersions on)
 n_envs: 8
-n_timesteps: 4000000
+n_timesteps: 5000000
 seed: 0
 torch_threads: 1                      # on 2 cores one torch thread is fastest
 normalize: {obs: true, reward: true, clip_obs: 10.0, clip_reward: 10.0}

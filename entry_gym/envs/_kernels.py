@@ -137,7 +137,7 @@ def guidance_cycle(
 
 
 RANGE_OBS_SPEC = (
-    ("range_to_go", "m", 1e6, 0.0, 20.0),
+    ("downrange_to_target", "m", 1e6, -20.0, 20.0),
     ("crossrange_to_target", "m", 1e5, -50.0, 50.0),
 )
 RANGE_OBS_LOW = np.array([s[3] for s in RANGE_OBS_SPEC], dtype=np.float32)
@@ -146,8 +146,12 @@ RANGE_OBS_HIGH = np.array([s[4] for s in RANGE_OBS_SPEC], dtype=np.float32)
 
 @njit
 def range_features(t, y, target):
-    """(range to go [m], crossrange of the target from the current velocity plane [m],
-    positive to the right) on a sphere of radius Re; ``target``: Earth-fixed unit vector."""
+    """Target geometry on a sphere of radius Re; ``target``: Earth-fixed unit vector.
+
+    Returns (range to go [m] (great circle, unsigned), crossrange of the target from the current
+    velocity plane [m] (positive: target to the right), downrange to the target along the
+    current heading [m] (signed: negative once the target is behind)).
+    """
     th = EARTH_ROTATION_RADS * t
     c, s = math.cos(th), math.sin(th)
     x = c * y[0] + s * y[1]
@@ -167,4 +171,13 @@ def range_features(t, y, target):
     ang = math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), ux * tx + uy * ty + uz * tz)
     side = (nx * tx + ny * ty + nz * tz) / nn if nn > 0.0 else 0.0
     side = min(1.0, max(-1.0, side))
-    return ang * EARTH_EQUATORIAL_RADIUS_M, -math.asin(side) * EARTH_EQUATORIAL_RADIUS_M
+    # in-plane direction of flight at the vehicle: e = n x u (n normalised)
+    ex = (ny * uz - nz * uy) / nn if nn > 0.0 else 0.0
+    ey = (nz * ux - nx * uz) / nn if nn > 0.0 else 0.0
+    ez = (nx * uy - ny * ux) / nn if nn > 0.0 else 0.0
+    down = math.atan2(tx * ex + ty * ey + tz * ez, tx * ux + ty * uy + tz * uz)
+    return (
+        ang * EARTH_EQUATORIAL_RADIUS_M,
+        -math.asin(side) * EARTH_EQUATORIAL_RADIUS_M,
+        down * EARTH_EQUATORIAL_RADIUS_M,
+    )

@@ -309,8 +309,8 @@ class EntryGuidanceEnv(gym.Env):
     def _observation(self) -> np.ndarray:
         if not self._ranged:
             return self._obs.copy()
-        rtg, xr = range_features(self._st[S_T], self._y, self.range_target_unit_ecef)
-        extra = np.array([rtg / 1e6, xr / 1e5], dtype=np.float32)
+        rtg, xr, down = range_features(self._st[S_T], self._y, self.range_target_unit_ecef)
+        extra = np.array([down / 1e6, xr / 1e5], dtype=np.float32)
         extra = np.clip(extra, RANGE_OBS_LOW, RANGE_OBS_HIGH)
         return np.concatenate([self._obs, extra])
 
@@ -568,7 +568,7 @@ class EntryGuidanceRangeEnv(EntryGuidanceEnv):
 
       | Num | Quantity                                   | Unit | Scaling | Bounds     |
       |-----|--------------------------------------------|------|---------|------------|
-      | 14  | range to go (great circle to the target)   | m    | / 1e6   | [0, 20]    |
+      | 14  | downrange to the target along the heading  | m    | / 1e6   | [-20, 20]  |
       | 15  | crossrange of the target, right positive   | m    | / 1e5   | [-50, 50]  |
 
     Pick ``EntryGuidance-v0`` to study the load/heating/altitude trade of the entry itself;

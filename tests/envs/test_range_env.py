@@ -81,13 +81,15 @@ def test_return_is_minus_j_with_the_range_term():
 def test_fixed_lift_up_overshoots_the_target():
     env = make()
     info, observations, _ = fly(env, 0.0, nominal_case())
-    rtg = observations[:, 14] * 1e6
-    # measured: 262.7 km past the target; the unsigned range to go dips to ~21 km as the
-    # vehicle passes it, then grows again to the miss at the gate
+    down = observations[:, 14] * 1e6
+    # measured: 262.7 km past the target. The signed downrange to the target falls through
+    # zero as the vehicle passes it and ends near minus the miss (the target is behind)
     assert info["range_miss_m"] > 100e3
-    assert rtg.min() < 50e3
-    assert rtg[-1] == pytest.approx(info["range_miss_m"], rel=1e-5)
-    assert np.argmin(rtg) < len(rtg) - 10
+    assert down[0] == pytest.approx(2.05e6, rel=1e-3)
+    crossing = np.flatnonzero(np.diff(np.sign(down)) < 0)
+    assert crossing.size == 1 and crossing[0] < len(down) - 10
+    assert down[-1] < -100e3
+    assert abs(down[-1]) == pytest.approx(info["range_miss_m"], rel=0.05)
 
 
 def test_failed_ending_charges_failure_range():
