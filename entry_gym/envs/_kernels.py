@@ -21,6 +21,7 @@ from entry_gym.sim.dynamics import (
     P_BANK_T0_S,
     air_data,
 )
+from entry_gym.sim.earth import unit_ecef
 from entry_gym.sim.integrators import METHOD_RK4, propagate
 
 # Observation layout: (name, unit, scale divisor, low, high)
@@ -152,13 +153,9 @@ def range_features(t, y, target):
     velocity plane [m] (positive: target to the right), downrange to the target along the
     current heading [m] (signed: negative once the target is behind)).
     """
+    ux, uy, uz = unit_ecef(t, y)
     th = EARTH_ROTATION_RADS * t
     c, s = math.cos(th), math.sin(th)
-    x = c * y[0] + s * y[1]
-    yy = -s * y[0] + c * y[1]
-    z = y[2]
-    r = math.sqrt(x * x + yy * yy + z * z)
-    ux, uy, uz = x / r, yy / r, z / r
     # Earth-fixed air-relative velocity = rotated (v - w x r)
     vx = y[3] + EARTH_ROTATION_RADS * y[1]
     vy = y[4] - EARTH_ROTATION_RADS * y[0]

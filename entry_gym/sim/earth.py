@@ -154,6 +154,18 @@ def ecef_from_geodetic(latitude_rad, longitude_rad, height_m):
     return x, y, z
 
 
+@njit
+def unit_ecef(time_s, y):
+    """Earth-fixed unit position vector of an ECI state ``y`` (x, y, z first) at ``time_s``."""
+    th = _OMEGA * time_s
+    c, s = math.cos(th), math.sin(th)
+    x = c * y[0] + s * y[1]
+    yy = -s * y[0] + c * y[1]
+    z = y[2]
+    r = math.sqrt(x * x + yy * yy + z * z)
+    return x / r, yy / r, z / r
+
+
 def geocentric_latitude_rad(position_m: np.ndarray) -> float:
     """Geocentric latitude tau = asin(z / R) [rad] (seed 3.2)."""
     x, y, z = (float(c) for c in position_m)

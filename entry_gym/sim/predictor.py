@@ -22,7 +22,7 @@ import math
 import numpy as np
 
 from entry_gym.sim._jit import njit
-from entry_gym.sim.constants import EARTH_EQUATORIAL_RADIUS_M, EARTH_ROTATION_RADS
+from entry_gym.sim.constants import EARTH_EQUATORIAL_RADIUS_M
 from entry_gym.sim.dynamics import (
     N_STATE,
     P_BANK0_RAD,
@@ -30,6 +30,7 @@ from entry_gym.sim.dynamics import (
     P_BANK_T0_S,
     air_data,
 )
+from entry_gym.sim.earth import unit_ecef
 from entry_gym.sim.integrators import METHOD_RK4, N_PEAKS, propagate
 
 MODE_ALTITUDE = 0
@@ -43,17 +44,6 @@ PR_TIME = 3  # [s] time at the end
 PR_PEAK_LOAD = 4  # [g] predicted peak drag load (from the current time on)
 PR_RANGE_FLOWN = 5  # [m] great-circle distance from the start to the end point
 N_PR = 6
-
-
-@njit
-def _unit_ecef(t, y):
-    th = EARTH_ROTATION_RADS * t
-    c, s = math.cos(th), math.sin(th)
-    x = c * y[0] + s * y[1]
-    yy = -s * y[0] + c * y[1]
-    z = y[2]
-    r = math.sqrt(x * x + yy * yy + z * z)
-    return x / r, yy / r, z / r
 
 
 @njit
@@ -93,8 +83,8 @@ def predict(t0, y0, bank_now, bank_cmd, t_max, step_s, mode, target, events, p, 
     yf = rec_y[n - 1]
     tf = rec_t[n - 1]
     h = air_data(yf, p, aero_table, dpert)[0]
-    ux, uy, uz = _unit_ecef(t0, y0)
-    fx, fy, fz = _unit_ecef(tf, yf)
+    ux, uy, uz = unit_ecef(t0, y0)
+    fx, fy, fz = unit_ecef(tf, yf)
     flown = _angle(ux, uy, uz, fx, fy, fz) * EARTH_EQUATORIAL_RADIUS_M
     out[PR_STATUS] = status
     out[PR_ALTITUDE] = h

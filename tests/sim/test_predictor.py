@@ -11,6 +11,7 @@ from entry_gym.envs import EntryGuidanceEnv
 from entry_gym.envs.dispersions import nominal_case
 from entry_gym.sim.constants import EARTH_EQUATORIAL_RADIUS_M
 from entry_gym.sim.dynamics import P_BANK_RATE_RADS, nominal_density_perturbation
+from entry_gym.sim.earth import unit_ecef
 from entry_gym.sim.mission import Integrator, simulate_entry
 from entry_gym.sim.predictor import (
     MODE_ALTITUDE,
@@ -19,7 +20,6 @@ from entry_gym.sim.predictor import (
     PR_ERROR,
     PR_STATUS,
     PR_TIME,
-    _unit_ecef,
     predict,
     predictor_buffers,
     solve_bank_magnitude,
@@ -104,8 +104,8 @@ def test_predict_coarse_step_close_to_fine_simulation(nominal):
 # ------------------------------------------------------------------------ range mode
 def _gate_geometry(nominal, bank_deg):
     tr = _simulate(nominal, bank_deg, 1.0)
-    f = np.array(_unit_ecef(tr.time_s[-1], tr.states[-1]))
-    u = np.array(_unit_ecef(nominal["t0"], nominal["y0"]))
+    f = np.array(unit_ecef(tr.time_s[-1], tr.states[-1]))
+    u = np.array(unit_ecef(nominal["t0"], nominal["y0"]))
     n = np.cross(u, f)
     n /= np.linalg.norm(n)
     return f, np.cross(n, f), n  # gate point, along-track direction there, plane normal
