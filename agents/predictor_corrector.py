@@ -55,7 +55,7 @@ from entry_gym.sim.predictor import (
 class PCSettings:
     """Predictor-corrector settings (units in the names)."""
 
-    predictor_step_s: float = 2.0
+    predictor_step_s: float = 3.0
     sigma_min_deg: float = 0.0
     sigma_max_deg: float = 175.0
     tolerance_m: float = 20.0
