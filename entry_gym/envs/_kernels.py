@@ -140,7 +140,24 @@ def guidance_cycle(
 RANGE_OBS_SPEC = (
     ("downrange_to_target", "m", 1e6, -20.0, 20.0),
     ("crossrange_to_target", "m", 1e5, -50.0, 50.0),
+    ("downrange_minus_glide_range", "m", 1e5, -50.0, 50.0),
 )
+
+
+@njit
+def glide_range_m(speed_ms, gate_speed_ms, lift_to_drag):
+    """Equilibrium-glide range [m] from ``speed_ms`` down to the gate speed.
+
+    s = (Re / 2) (L/D) ln[(1 - vg^2) / (1 - v^2)], v = V / sqrt(g0 Re) (Vinh, Busemann and
+    Culp, *Hypersonic and Planetary Entry Flight Mechanics*, ch. 7); a cheap reference of how
+    far the remaining energy carries a lift-up capsule, for the range observation.
+    """
+    vc2 = G0_MS2 * EARTH_EQUATORIAL_RADIUS_M
+    v2 = min(speed_ms * speed_ms / vc2, 0.999)
+    vg2 = min(gate_speed_ms * gate_speed_ms / vc2, v2)
+    return 0.5 * EARTH_EQUATORIAL_RADIUS_M * lift_to_drag * math.log((1.0 - vg2) / (1.0 - v2))
+
+
 RANGE_OBS_LOW = np.array([s[3] for s in RANGE_OBS_SPEC], dtype=np.float32)
 RANGE_OBS_HIGH = np.array([s[4] for s in RANGE_OBS_SPEC], dtype=np.float32)
 

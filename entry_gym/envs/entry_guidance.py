@@ -28,6 +28,7 @@ from entry_gym.envs._kernels import (
     S_T,
     S_T_INTERFACE,
     S_TARGET_M,
+    glide_range_m,
     guidance_cycle,
     observe,
     range_features,
@@ -232,6 +233,8 @@ class EntryGuidanceEnv(gym.Env):
             high = np.concatenate([OBS_HIGH, RANGE_OBS_HIGH])
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self._obs_low, self._obs_high = low, high
+        aero = c.mission.vehicle.aero
+        self._lod = float(aero.cl[-1] / aero.cd[-1])  # hypersonic L/D of the table
         self._mission = c.mission.to_sim()
         self._vehicle = self._mission.vehicle
         self._aero = self._vehicle.aero.as_array()
@@ -310,7 +313,8 @@ class EntryGuidanceEnv(gym.Env):
         if not self._ranged:
             return self._obs.copy()
         rtg, xr, down = range_features(self._st[S_T], self._y, self.range_target_unit_ecef)
-        extra = np.array([down / 1e6, xr / 1e5], dtype=np.float32)
+        glide = glide_range_m(float(self._obs[1]) * 7.5e3, self._st[S_GATE_MS], self._lod)
+        extra = np.array([down / 1e6, xr / 1e5, (down - glide) / 1e5], dtype=np.float32)
         extra = np.clip(extra, RANGE_OBS_LOW, RANGE_OBS_HIGH)
         return np.concatenate([self._obs, extra])
 
@@ -564,12 +568,14 @@ class EntryGuidanceRangeEnv(EntryGuidanceEnv):
     * J gains the term ``w_range * d / ref_range_m`` (defaults 1 and 5000 m), d the great-
       circle distance from the gate point to the target (failed endings: 3000 km); the
       altitude-miss term stays;
-    * the observation gains two entries (16 in all):
+    * the observation gains three entries (17 in all):
 
       | Num | Quantity                                   | Unit | Scaling | Bounds     |
       |-----|--------------------------------------------|------|---------|------------|
       | 14  | downrange to the target along the heading  | m    | / 1e6   | [-20, 20]  |
       | 15  | crossrange of the target, right positive   | m    | / 1e5   | [-50, 50]  |
+      | 16  | downrange minus the equilibrium-glide range | m   | / 1e5   | [-50, 50]  |
+      |     | from the current speed to the gate (L/D of the table) | | |            |
 
     Pick ``EntryGuidance-v0`` to study the load/heating/altitude trade of the entry itself;
     pick this one when the question is landing-site accuracy (the task real capsule guidance

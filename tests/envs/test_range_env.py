@@ -56,9 +56,9 @@ def test_check_env_passes():
 
 def test_observation_has_16_entries_inside_the_space():
     env = make()
-    assert env.observation_space.shape == (16,)
+    assert env.observation_space.shape == (17,)
     obs, _ = env.reset(options={"case": nominal_case()})
-    assert obs.shape == (16,) and obs.dtype == np.float32
+    assert obs.shape == (17,) and obs.dtype == np.float32
     assert env.observation_space.contains(obs)
     assert obs[14] == pytest.approx(2.05, abs=1e-6)  # 2050 km to go at the interface
     assert abs(obs[15]) < 1e-6  # the nominal target lies in the interface plane
