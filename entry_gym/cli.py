@@ -1,7 +1,8 @@
 """The ``entry-gym`` command.
 
-Subcommands: ``simulate`` (one mission or entry, CSV + summary + plots) and, when the agents
-package is installed alongside, ``train``, ``evaluate``, ``make-cases`` and ``demo``.
+Subcommands: ``simulate`` (one mission or entry, CSV + summary + plots), ``study`` (the seed's
+studies) and, from the ``entry_gym.commands`` entry-point plugins (the agents package),
+``train``, ``evaluate``, ``make-cases`` and ``demo``.
 """
 
 from __future__ import annotations
@@ -100,12 +101,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_study_subcommand(sub)
 
-    try:  # the agents layer adds train / evaluate / demo when it is installed
-        from agents.cli import add_subcommands
-    except ImportError:
-        add_subcommands = None
-    if add_subcommands is not None:
-        add_subcommands(sub)
+    # Plugins (the agents package: train, evaluate, make-cases, demo) register their
+    # subcommands through the "entry_gym.commands" entry-point group, so entry_gym never
+    # imports agents itself.
+    from importlib.metadata import entry_points
+
+    for ep in entry_points(group="entry_gym.commands"):
+        try:
+            add = ep.load()
+        except ImportError:  # an optional plugin whose dependencies are missing
+            continue
+        add(sub)
     return ap
 
 

@@ -36,11 +36,11 @@ def test_sim_imports_no_upper_layer_and_no_gym_torch_plotting_yaml():
     assert bad == [], bad
 
 
-def test_entry_gym_never_imports_agents_except_the_cli():
+def test_entry_gym_never_imports_agents():
+    """The agents' subcommands reach the CLI through an entry point, not an import."""
     bad = [
         (f.relative_to(ROOT), m)
         for f in _files("entry_gym")
-        if f.name != "cli.py"
         for m in _imports(f)
         if m == "agents" or m.startswith("agents.")
     ]
