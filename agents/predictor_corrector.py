@@ -42,6 +42,7 @@ from entry_gym.sim.dynamics import (
     air_data,
     nominal_density_perturbation,
 )
+from entry_gym.sim.earth import unit_ecef
 from entry_gym.sim.predictor import (
     MODE_ALTITUDE,
     MODE_RANGE,
@@ -168,7 +169,7 @@ class PredictorCorrectorPolicy:
         # lateral reference plane: the interface plane (or the plane through the target)
         y = env._y
         t = st[S_T]
-        u0 = self._unit_ecef(t, y)
+        u0 = np.array(unit_ecef(t, y))
         if self.range_target is not None:
             nrm = np.cross(u0, np.asarray(self.range_target))
         else:
@@ -180,13 +181,6 @@ class PredictorCorrectorPolicy:
     def _vrel(y):
         return np.array([y[3] + EARTH_ROTATION_RADS * y[1], y[4] - EARTH_ROTATION_RADS * y[0],
                          y[5]])  # fmt: skip
-
-    @staticmethod
-    def _unit_ecef(t, y):
-        th = EARTH_ROTATION_RADS * t
-        c, s = math.cos(th), math.sin(th)
-        r = np.array([c * y[0] + s * y[1], -s * y[0] + c * y[1], y[2]])
-        return r / np.linalg.norm(r)
 
     def _vrel_ecef(self, t, y):
         th = EARTH_ROTATION_RADS * t
@@ -207,7 +201,7 @@ class PredictorCorrectorPolicy:
             from entry_gym.envs._kernels import range_features
 
             return -range_features(t, env._y, self.target)[1]
-        u = self._unit_ecef(t, env._y)
+        u = np.array(unit_ecef(t, env._y))
         return -math.asin(max(-1.0, min(1.0, float(u @ self.plane_normal)))) * (
             EARTH_EQUATORIAL_RADIUS_M
         )

@@ -398,26 +398,14 @@ class EntryGuidanceEnv(gym.Env):
         st[S_BANK] = self.config.initial_bank_deg * DEG
         h, vr = observe(st, self._y, self._p, self._aero, self._dpert, self._peaks, self._obs)
         self._t_stop = st[S_T_INTERFACE] + self._max_t
-        self._n_hist = 0
-        self._record(h, vr)
+        self._hist[0] = (0.0, h, vr, st[S_BANK])  # the kernel writes the following rows
+        self._n_hist = 1
         self._done = False
         self._cost = 0.0
-        self._heat = 0.0
-        self._load = 0.0
         info = {"cost": 0.0, "heat": 0.0, "load": 0.0, "miss": 0.0, "failure": 0.0,
                 "outcome": None, "time_s": 0.0, "altitude_m": h, "speed_ms": vr,
                 "bank_deg": st[S_BANK] / DEG, "case": case}  # fmt: skip
         return self._observation(), info
-
-    def _record(self, h: float, vr: float) -> None:
-        i = self._n_hist
-        if i < self._hist.shape[0]:
-            st = self._st
-            self._hist[i, 0] = st[S_T] - st[S_T_INTERFACE]
-            self._hist[i, 1] = h
-            self._hist[i, 2] = vr
-            self._hist[i, 3] = st[S_BANK]
-            self._n_hist = i + 1
 
     # ------------------------------------------------------------------ stepping
     def step(self, action):  # noqa: C901 - one flat hot path
