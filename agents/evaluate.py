@@ -27,8 +27,9 @@ METRICS = (
     ("abs_altitude_miss_m", "m"),
     ("peak_heat_rate_wm2", "W/m^2"),
     ("heat_load_jm2", "J/m^2"),
+    ("range_miss_m", "m"),
 )
-TERM_KEYS = ("heat", "load", "miss", "failure")
+TERM_KEYS = ("heat", "load", "miss", "range", "failure")
 
 
 def _row(info: dict, ret: float, n: int) -> dict:
@@ -41,6 +42,7 @@ def _row(info: dict, ret: float, n: int) -> dict:
         "peak_heat_flux_indicator": info["peak_heat_flux_indicator"],
         "peak_drag_load_g": info["peak_drag_load_g"],
         "abs_altitude_miss_m": info["abs_altitude_miss_m"],
+        "range_miss_m": info["range_miss_m"],
         "peak_heat_rate_wm2": info["peak_heat_rate_wm2"],
         "peak_dynamic_pressure_pa": info["peak_dynamic_pressure_pa"],
         "heat_load_jm2": info["heat_load_jm2"],
@@ -148,8 +150,11 @@ def summary_markdown(summary: dict[str, Any], title: str = "") -> str:
     hdr = ("| policy | J mean | J median | J p95 | peak rhoV^3 mean [1e8] | peak load mean [g] "
            "| abs miss mean [m] | abs miss p95 [m] | peak q_SG mean [W/cm^2] | heat load mean "
            "[MJ/m^2] | gate | floor | skip | timeout |")  # fmt: skip
+    ranged = any(summary[s]["range_miss_m"]["max"] > 0 for s in specs)
+    if ranged:
+        hdr += " range miss mean [km] | range miss p95 [km] |"
     lines.append(hdr)
-    lines.append("|" + "---|" * 14)
+    lines.append("|" + "---|" * (16 if ranged else 14))
     for s in specs:
         e = summary[s]
         o = e["outcomes"]
@@ -161,6 +166,11 @@ def summary_markdown(summary: dict[str, Any], title: str = "") -> str:
             f"| {e['peak_heat_rate_wm2']['mean'] / 1e4:.1f} "
             f"| {e['heat_load_jm2']['mean'] / 1e6:.1f} | {o['gate']} | {o['floor']} "
             f"| {o['skip_out']} | {o['timeout']} |"
+            + (
+                f" {e['range_miss_m']['mean'] / 1e3:.2f} | {e['range_miss_m']['p95'] / 1e3:.2f} |"
+                if ranged
+                else ""
+            )
         )
     if any("paired_J_vs_best_fixed" in summary[s] for s in specs):
         base = summary[specs[0]].get("paired_J_vs_best_fixed", {}).get("baseline")

@@ -205,3 +205,20 @@ def test_kernel_aero_acceleration_equals_body_route():
             y[:3], v_rel, cl, cd, aoa, bank, q, vehicle.reference_area_m2
         )
         assert np.linalg.norm(a_aero * y[6] - f) < 1e-9 * np.linalg.norm(f)
+
+
+def test_trajectory_columns_angles_match_the_frame_matrices():
+    """The compiled output columns (flight-path angle, heading) equal the [IG] route."""
+    from entry_gym.sim import simulate_entry
+    from entry_gym.sim.earth import velocity_relative_eci
+
+    x0 = EntryState.from_interface(120e3, 7500.0, -3.0, 60.0, latitude_deg=20.0, longitude_deg=5.0)
+    tr = simulate_entry(x0, bank_deg=30.0)
+    cols = tr.columns()
+    for i in range(0, len(tr), 97):
+        r, v = tr.states[i, :3], tr.states[i, 3:6]
+        fpa, hdg = frames.fpa_heading_rad(r, velocity_relative_eci(r, v))
+        assert cols["fpa_relative"][1][i] == pytest.approx(math.degrees(fpa), abs=1e-9)
+        assert cols["heading_relative"][1][i] == pytest.approx(math.degrees(hdg), abs=1e-9)
+        fpa_i, hdg_i = frames.fpa_heading_rad(r, v)
+        assert cols["fpa_inertial"][1][i] == pytest.approx(math.degrees(fpa_i), abs=1e-9)
