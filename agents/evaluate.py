@@ -310,6 +310,12 @@ def evaluate_policies(specs: list[str], cases: list[dict], env_config, out_dir: 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     policies = {s: make_policy(s, env_config) for s in specs}  # fails early on a bad spec
+    from entry_gym.envs import EntryGuidanceEnv
+
+    probe = EntryGuidanceEnv(env_config)
+    for pol in policies.values():
+        if hasattr(pol, "check_env"):
+            pol.check_env(probe.observation_space)
     rows: dict[str, list[dict]] = {}
     hist: dict[str, list[dict]] = {}
     for s, pol in tqdm(policies.items(), desc="evaluate", unit="policy", disable=not progress):

@@ -102,6 +102,17 @@ class PPOPolicy:
     def name(self) -> str:
         return self.spec
 
+    def check_env(self, observation_space) -> None:
+        """Raise PolicySpecError if the env's observations do not fit the network."""
+        want = tuple(self.model.observation_space.shape)
+        got = tuple(observation_space.shape)
+        if want != got:
+            raise PolicySpecError(
+                f"{self.spec}: the network was trained on observations of shape {want}, the "
+                f"env gives {got}; evaluate it on the env it was trained on (--env, e.g. "
+                "configs/env/entry_guidance_range.yaml for a range-variant policy)"
+            )
+
     def normalize(self, observation: np.ndarray) -> np.ndarray:
         if self._mean is None:
             return np.asarray(observation, dtype=np.float32)

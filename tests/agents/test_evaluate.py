@@ -403,3 +403,16 @@ def test_cli_evaluate_bad_episode_arguments(tmp_path, capsys, extra, pattern):
         ["evaluate", "--policy", "fixed:0", *extra, "--out", str(tmp_path / "o"), "--no-progress"],
         pattern,
     )
+
+
+def test_ppo_policy_on_the_wrong_env_fails_with_one_clear_line(tmp_path, capsys):
+    """The shipped altitude-env network cannot fly the range env (17 observations)."""
+    from entry_gym.cli import main
+
+    rc = main(["evaluate", "--env", str(REPO / "configs/env/entry_guidance_range.yaml"),
+               "--policy", f"ppo:{REPO / 'agents/pretrained/ppo_entry'}",
+               "--cases", str(REPO / "agents/cases/nominal.json"), "--out", str(tmp_path),
+               "--no-progress", "--no-plots"])  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2
+    assert len(err) == 1 and "shape (14,)" in err[0] and "(17,)" in err[0]
