@@ -60,7 +60,7 @@ class PCSettings:
     sigma_min_deg: float = 0.0
     sigma_max_deg: float = 175.0
     tolerance_m: float = 20.0
-    max_iterations: int = 12
+    max_iterations: int = 5
     drag_threshold_g: float = 0.1
     entry_bank_deg: float = 0.0
     freeze_margin_ms: float = 150.0
