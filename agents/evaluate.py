@@ -250,7 +250,11 @@ def plot_evaluation(out: Path, histories: dict[str, list[dict]], rows: dict[str,
     panels = [("J", 1.0, "J [-]"), ("peak_heat_flux_indicator", 1e-8, "peak rho V^3 [1e8 kg/s^3]"),
               ("peak_drag_load_g", 1.0, "peak drag load [g]"),
               ("abs_altitude_miss_m", 1e-3, "|altitude miss| [km]")]  # fmt: skip
-    fig, axes = plt.subplots(2, 2, figsize=(11, 8))
+    if any(r["range_miss_m"] > 0 for s in specs for r in rows[s]):
+        panels += [("range_miss_m", 1e-3, "landing-site miss [km]"),
+                   ("peak_heat_rate_wm2", 1e-4, "peak Sutton-Graves [W/cm^2]")]  # fmt: skip
+    ncol = len(panels) // 2
+    fig, axes = plt.subplots(2, ncol, figsize=(5.5 * ncol, 8))
     for ax, (key, sc, lab) in zip(axes.flat, panels, strict=True):
         data = [np.array([r[key] for r in rows[s]]) * sc for s in specs]
         ax.boxplot(data, showfliers=True)
