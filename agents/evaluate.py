@@ -199,78 +199,6 @@ def write_episodes_csv(path: Path, rows_by_policy: dict[str, list[dict]], cases:
                             *[row[k] for k in keys]])  # fmt: skip
 
 
-def plot_evaluation(out: Path, histories: dict[str, list[dict]], rows: dict[str, list[dict]],
-                    env_config) -> list[Path]:  # fmt: skip
-    """Corridors, bank histories and distributions of J and each term per policy."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    specs = list(histories)
-    colours = plt.cm.tab10(np.linspace(0, 1, 10))
-    paths = []
-    fig, ax = plt.subplots(figsize=(9, 6))
-    for k, s in enumerate(specs):
-        for j, h in enumerate(histories[s][:60]):
-            ax.plot(h["speed_ms"] / 1e3, h["altitude_m"] / 1e3, color=colours[k % 10], lw=0.6,
-                    alpha=0.5, label=s if j == 0 else None)  # fmt: skip
-    ax.axvline(env_config.gate_speed_ms / 1e3, color="k", ls="--", lw=0.8)
-    ax.plot([env_config.gate_speed_ms / 1e3], [env_config.target_altitude_m / 1e3], "r*", ms=14,
-            label="target at gate")  # fmt: skip
-    ax.set_xlabel("air-relative speed [km/s]")
-    ax.set_ylabel("altitude [km]")
-    ax.invert_xaxis()
-    ax.grid(alpha=0.3)
-    ax.legend()
-    ax.set_title("altitude-speed corridors (first 60 cases per policy)")
-    fig.tight_layout()
-    p = out / "corridors.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    paths.append(p)
-
-    fig, ax = plt.subplots(figsize=(9, 5))
-    for k, s in enumerate(specs):
-        for j, h in enumerate(histories[s][:30]):
-            ax.plot(h["time_s"], h["bank_deg"], color=colours[k % 10], lw=0.6, alpha=0.6,
-                    label=s if j == 0 else None)  # fmt: skip
-    ax.set_xlabel("time since entry interface [s]")
-    ax.set_ylabel("bank angle [deg]")
-    ax.set_ylim(-185, 185)
-    ax.grid(alpha=0.3)
-    ax.legend()
-    ax.set_title("bank histories (first 30 cases per policy)")
-    fig.tight_layout()
-    p = out / "bank_histories.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    paths.append(p)
-
-    panels = [("J", 1.0, "J [-]"), ("peak_heat_flux_indicator", 1e-8, "peak rho V^3 [1e8 kg/s^3]"),
-              ("peak_drag_load_g", 1.0, "peak drag load [g]"),
-              ("abs_altitude_miss_m", 1e-3, "|altitude miss| [km]")]  # fmt: skip
-    if any(r["range_miss_m"] > 0 for s in specs for r in rows[s]):
-        panels += [("range_miss_m", 1e-3, "landing-site miss [km]"),
-                   ("peak_heat_rate_wm2", 1e-4, "peak Sutton-Graves [W/cm^2]")]  # fmt: skip
-    ncol = len(panels) // 2
-    fig, axes = plt.subplots(2, ncol, figsize=(5.5 * ncol, 8))
-    for ax, (key, sc, lab) in zip(axes.flat, panels, strict=True):
-        data = [np.array([r[key] for r in rows[s]]) * sc for s in specs]
-        ax.boxplot(data, showfliers=True)
-        ax.set_xticks(range(1, len(specs) + 1), [s.split("/")[-1] for s in specs], rotation=20,
-                      fontsize=8)  # fmt: skip
-        ax.set_ylabel(lab)
-        ax.grid(alpha=0.3, axis="y")
-    fig.suptitle("distributions over the cases")
-    fig.tight_layout()
-    p = out / "distributions.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    paths.append(p)
-    return paths
-
-
 def fly_cases(policy, env_config, cases: list[dict]) -> tuple[list[dict], list[dict]]:
     """Fly every case with ``policy``; returns (rows, histories) in case order.
 
@@ -329,5 +257,7 @@ def evaluate_policies(specs: list[str], cases: list[dict], env_config, out_dir: 
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     (out / "summary.md").write_text(summary_markdown(summary))
     if plots:
-        plot_evaluation(out, hist, rows, env_config)
+        from entry_gym.plotting import plot_evaluation
+
+        plot_evaluation(out, hist, rows, env_config.gate_speed_ms, env_config.target_altitude_m)
     return summary
