@@ -29,7 +29,7 @@ held; no new reversal below ``gate_speed + reversal_lockout_ms``; freeze: below
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -296,7 +296,3 @@ class PredictorCorrectorPolicy:
         cmd = self.guidance()
         a = max(-1.0, min(1.0, cmd / math.pi))
         return np.array([a], dtype=np.float32), state
-
-
-def with_settings(policy: PredictorCorrectorPolicy, **kw) -> PredictorCorrectorPolicy:
-    return PredictorCorrectorPolicy(replace(policy.s, **kw), policy.name)

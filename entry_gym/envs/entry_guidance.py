@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +17,6 @@ from entry_gym.envs._kernels import (
     N_ST,
     OBS_HIGH,
     OBS_LOW,
-    OBS_SPEC,
     RANGE_OBS_HIGH,
     RANGE_OBS_LOW,
     S_BANK,
@@ -328,7 +328,7 @@ class EntryGuidanceEnv(gym.Env):
                 + case["deboost_delta_v_error_ms"],
                 deboost_pitch_deg=self._mission.deboost_pitch_deg + case["deboost_pitch_deg"],
                 deboost_yaw_deg=self._mission.deboost_yaw_deg + case["deboost_yaw_deg"],
-                vehicle=_replace_mass(self._vehicle, self._vehicle.mass_kg * case["mass_scale"]),
+                vehicle=replace(self._vehicle, mass_kg=self._vehicle.mass_kg * case["mass_scale"]),
                 dispersion=disp,
             )
             res = fly_to_interface(spec)
@@ -533,15 +533,6 @@ class EntryGuidanceEnv(gym.Env):
         img = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
         plt.close(fig)
         return img
-
-
-def _replace_mass(vehicle, mass_kg: float):
-    from dataclasses import replace
-
-    return replace(vehicle, mass_kg=mass_kg)
-
-
-OBSERVATION_TABLE = OBS_SPEC
 
 
 class EntryGuidanceRangeEnv(EntryGuidanceEnv):

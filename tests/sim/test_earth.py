@@ -260,3 +260,22 @@ def test_seed_radial_height_differs_by_metres():
     assert earth.seed_radial_height_m(x) == pytest.approx(400e3, abs=1e-6)
     print(f"seed radial height error, worst 0-1000 km: {worst:.2f} m")
     assert 1.0 < worst < 10.0
+
+
+def test_eci_ecef_rotation_round_trip_and_rate():
+    """ECI -> Earth-fixed -> ECI is the identity; a point fixed on the Earth moves in ECI at
+    omega x r (the seed's constant rotation, 7.2921159e-5 rad/s)."""
+    r = np.array([4.0e6, 3.0e6, 2.0e6])
+    for t in (0.0, 1234.5, 86164.1):
+        back = earth.ecef_to_eci(earth.eci_to_ecef(r, t), t)
+        assert np.allclose(back, r, atol=1e-6)
+    p_fixed = np.array([6.4e6, 0.0, 1.0e6])
+    dt = 1e-3
+    v_num = (earth.ecef_to_eci(p_fixed, 100.0 + dt) - earth.ecef_to_eci(p_fixed, 100.0 - dt)) / (
+        2 * dt
+    )
+    r_eci = earth.ecef_to_eci(p_fixed, 100.0)
+    omega = np.array([0.0, 0.0, 7.2921159e-5])
+    assert np.allclose(v_num, np.cross(omega, r_eci), rtol=1e-7, atol=1e-9)
+    # at t = 0 the frames coincide
+    assert np.allclose(earth.eci_to_ecef(r, 0.0), r)
