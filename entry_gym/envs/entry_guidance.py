@@ -42,8 +42,9 @@ from entry_gym.sim.dynamics import (
     EV_SPEED_REL_BELOW,
     N_STATE,
     P_BANK_RATE_RADS,
+    nominal_density_perturbation,
 )
-from entry_gym.sim.earth import geodetic_from_ecef
+from entry_gym.sim.earth import eci_to_ecef_matrix, geodetic_from_ecef
 from entry_gym.sim.integrators import (
     N_PEAKS,
     PK_DRAG_LOAD_G,
@@ -232,7 +233,6 @@ class EntryGuidanceEnv(gym.Env):
             low = np.concatenate([OBS_LOW, RANGE_OBS_LOW])
             high = np.concatenate([OBS_HIGH, RANGE_OBS_HIGH])
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
-        self._obs_low, self._obs_high = low, high
         aero = c.mission.vehicle.aero
         self._lod = float(aero.cl[-1] / aero.cd[-1])  # hypersonic L/D of the table
         self._mission = c.mission.to_sim()
@@ -267,7 +267,7 @@ class EntryGuidanceEnv(gym.Env):
         self._peaks = np.zeros(N_PEAKS)
         self._obs = np.zeros(N_OBS, dtype=np.float32)
         self._p = vehicle_params(self._vehicle)
-        self._dpert = np.zeros(31)
+        self._dpert = nominal_density_perturbation()
         self._max_steps = int(math.ceil(c.max_flight_time_s / c.guidance_period_s)) + 2
         self._hist = np.zeros((self._max_steps + 1, 4))  # t, altitude, speed, bank
         self._n_hist = 0
@@ -289,10 +289,7 @@ class EntryGuidanceEnv(gym.Env):
         """Earth-fixed unit vector of the recovery point: downrange/crossrange from the
         nominal interface point along its air-relative heading (sphere of radius Re)."""
         x0 = self._start_state(nominal_case())
-        t = x0.time_s
-        th = EARTH_ROTATION_RADS * t
-        c, s = math.cos(th), math.sin(th)
-        rot = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+        rot = eci_to_ecef_matrix(x0.time_s)
         r = np.asarray(x0.position_m)
         v = np.asarray(x0.velocity_ms) - np.array(
             [-EARTH_ROTATION_RADS * r[1], EARTH_ROTATION_RADS * r[0], 0.0]
