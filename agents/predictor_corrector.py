@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from entry_gym.sim.constants import EARTH_EQUATORIAL_RADIUS_M, EARTH_ROTATION_RADS, G0_MS2
+from entry_gym.sim.constants import EARTH_EQUATORIAL_RADIUS_M, G0_MS2
 from entry_gym.sim.dynamics import (
     P_AREA_M2,
     P_CD_SCALE,
@@ -42,7 +42,7 @@ from entry_gym.sim.dynamics import (
     air_data,
     nominal_density_perturbation,
 )
-from entry_gym.sim.earth import unit_ecef
+from entry_gym.sim.earth import eci_to_ecef_matrix, unit_ecef, velocity_relative_eci
 from entry_gym.sim.predictor import (
     MODE_ALTITUDE,
     MODE_RANGE,
@@ -158,7 +158,7 @@ class PredictorCorrectorPolicy:
         self.saturated_cycles = 0
         self.infeasible = False
         st = env._st
-        self.v_interface = float(np.linalg.norm(self._vrel(env._y)))
+        self.v_interface = float(np.linalg.norm(velocity_relative_eci(env._y[:3], env._y[3:6])))
         self.t_interface = st[S_T_INTERFACE]
         self.range_target = getattr(env, "range_target_unit_ecef", None)
         self.mode = MODE_RANGE if self.range_target is not None else MODE_ALTITUDE
@@ -173,20 +173,9 @@ class PredictorCorrectorPolicy:
         if self.range_target is not None:
             nrm = np.cross(u0, np.asarray(self.range_target))
         else:
-            vr = self._vrel_ecef(t, y)
+            vr = eci_to_ecef_matrix(t) @ velocity_relative_eci(y[:3], y[3:6])
             nrm = np.cross(u0, vr)
         self.plane_normal = nrm / np.linalg.norm(nrm)  # left of the flight direction
-
-    @staticmethod
-    def _vrel(y):
-        return np.array([y[3] + EARTH_ROTATION_RADS * y[1], y[4] - EARTH_ROTATION_RADS * y[0],
-                         y[5]])  # fmt: skip
-
-    def _vrel_ecef(self, t, y):
-        th = EARTH_ROTATION_RADS * t
-        c, s = math.cos(th), math.sin(th)
-        v = self._vrel(y)
-        return np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1], v[2]])
 
     def lateral_error_m(self) -> float:
         """Signed lateral error [m], positive when the vehicle should turn left.
