@@ -322,7 +322,8 @@ def cmd_oracle(args: argparse.Namespace) -> int:
                         start_oracle=None if args.start_oracle is None else str(args.start_oracle),
                         sequence_knots=args.sequence_knots, tolfun=args.tolfun,
                         candidate_evals=args.candidate_evals,
-                        refine_sigma=args.refine_sigma)  # fmt: skip
+                        refine_sigma=args.refine_sigma,
+                        on_target=args.on_target)  # fmt: skip
     env = make_env(args.env)  # a bad --env fails before any work
     check_starts(st, env, cases)  # so do a bad policy spec and a --start-oracle of other cases
     out = Path(args.out)
@@ -740,6 +741,13 @@ def add_subcommands(sub) -> None:
                     help="[J] cma's stop on the function value: a CMA-ES run ends when its "
                     "recent best J vary by less, or at its episode cap (the default leaves the "
                     "cap to end it; 1e-3 runs each to its own stop)")  # fmt: skip
+    op.add_argument("--on-target", action="store_true",
+                    help="range variants: put every candidate on the target first (a Newton "
+                    "solve of its downrange and crossrange miss over a uniform magnitude "
+                    "offset and its last reversal) and score it by the lowest J flown on the "
+                    "way: CMA-ES then searches the smooth on-target surface rather than the "
+                    "cone of J's landing term; the caps count candidates (1-10 episodes "
+                    "each)")  # fmt: skip
     op.add_argument("--seed", type=int, default=0, help="seed of the search")
     op.add_argument("--workers", type=int, default=1, help="processes (one case each)")
     op.add_argument("--no-progress", action="store_true", help="no progress bar")

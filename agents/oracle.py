@@ -99,7 +99,7 @@ FLAGS = {"n_knots": "--knots", "n_reversals": "--reversals", "restarts": "--rest
          "sigma0": "sigma0", "popsize_growth": "--popsize-growth",
          "sequence_knots": "--sequence-knots", "start_oracle": "--start-oracle",
          "tolfun": "--tolfun", "candidate_evals": "--candidate-evals",
-         "refine_sigma": "--refine-sigma"}  # fmt: skip
+         "refine_sigma": "--refine-sigma", "on_target": "--on-target"}  # fmt: skip
 
 
 def start_list(start: str) -> list[str]:
@@ -129,7 +129,12 @@ class OracleSettings:
     ``candidate_evals``: [episodes] the cap of a restart from a known point (``oracle``, a
     policy's flight: a candidate, no evidence; None: ``max_evals``; 0: the start point alone);
     ``refine_sigma``: the initial step of the finer-knot run on [0, 1] (None: ``polish_sigma``
-    with polish runs, else half of ``sigma0``);
+    with polish runs, else half of ``sigma0``); ``on_target``: in the range variants, every
+    candidate of a J search is first put on the target (:func:`on_target_flight`: a Newton
+    solve of its downrange and crossrange miss over a uniform offset of its magnitudes and
+    its last reversal) and scored by the lowest J flown on the way, so CMA-ES searches the
+    smooth on-target surface instead of crawling along the cone of J's landing term (the
+    caps then count candidates, each 1 to ``1 + 3 * ON_TARGET_ITERATIONS`` episodes);
     ``reversal_evals``: [episodes] of a first stage per
     restart that searches the reversal speeds alone at the start point's magnitudes (0: none);
     ``sigma0``: initial step on [0, 1]; ``reach_threshold_m``: [m] a miss beyond this triggers
@@ -161,6 +166,7 @@ class OracleSettings:
     tolfun: float = 1e-9
     candidate_evals: int | None = None
     refine_sigma: float | None = None
+    on_target: bool = False
 
     def __post_init__(self) -> None:
         for key, lo in (("n_knots", 2), ("n_reversals", 0), ("restarts", 1), ("max_evals", 10),
@@ -203,6 +209,8 @@ class OracleSettings:
                 raise InputError(f"{FLAGS.get(key, key)} {getattr(self, key)!r} must be a number")
         if not (isinstance(self.tolfun, int | float) and 0.0 < self.tolfun < math.inf):
             raise InputError(f"--tolfun {self.tolfun!r} must be a finite number > 0 [J]")
+        if not isinstance(self.on_target, bool):
+            raise InputError(f"--on-target {self.on_target!r} must be true or false")
         if not (1.0 <= self.popsize_growth <= 4.0):
             raise InputError(f"--popsize-growth {self.popsize_growth!r} must be in [1, 4]")
 
@@ -484,6 +492,13 @@ class _SpeedFamily:
     def encode(self, profile):
         return encode(profile, self.speeds, self.n_rev)
 
+    def last_reversal(self, x) -> int | None:
+        """Index in ``x`` of the last (lowest-speed) reversal; None without reversals."""
+        if self.n_rev == 0:
+            return None
+        k = self.n_knots
+        return k + int(np.argmin(np.asarray(x, dtype=float)[k : k + self.n_rev]))
+
     def finer(self, extra: int) -> _SpeedFamily:
         k = self.n_knots + extra
         return _SpeedFamily(np.linspace(self.speeds[0], self.speeds[-1], k), self.n_rev)
@@ -519,6 +534,10 @@ class _SequenceFamily:
         x = np.concatenate([0.5 + 0.5 * off / SEQUENCE_OFFSET_DEG,
                             0.5 + 0.5 * sh / SEQUENCE_SHIFT_S])  # fmt: skip
         return np.clip(x, 0.0, 1.0)
+
+    def last_reversal(self, x) -> int | None:
+        """Index in ``x`` of the shift of the flight's last reversal; None without one."""
+        return None if self.n_rev == 0 else self.n_knots + self.n_rev - 1
 
     def finer(self, extra: int) -> _SequenceFamily:
         return _SequenceFamily(self.base, self.n_knots + extra)
@@ -567,6 +586,96 @@ def _miss_of(info: dict, ranged: bool) -> float:
     return float(info["range_miss_m"] if ranged else info["abs_altitude_miss_m"])
 
 
+#: [m] the on-target solve stops when the landing (range variant) or deploy (v1) point is this
+#: close to the target: J's landing term then costs < 0.05 % of J.
+ON_TARGET_TOL_M = 3.0
+#: Newton steps of the on-target solve per candidate (each one episode).
+ON_TARGET_ITERATIONS = 4
+#: [0, 1] finite-difference steps of the on-target Jacobian: the uniform magnitude offset
+#: (0.9 deg) and the last reversal (1 % of the knot span's speed, or of the +-10 s shift).
+ON_TARGET_STEP = (0.005, 0.01)
+#: [0, 1] the largest on-target Newton step of each knob.
+ON_TARGET_MAX_STEP = 0.1
+#: [m] a candidate farther off than this is scored as flown (the two knobs' linear model
+#: does not reach that far; CMA-ES first brings its candidates nearer).
+ON_TARGET_REACH_M = 30e3
+
+
+def miss_vector(info: dict) -> np.ndarray:
+    """[m] (downrange, crossrange) of the point J judges: the deploy point on v1, the landing
+    point in the range variant."""
+    if "deploy_downrange_m" in info:
+        return np.array([float(info["deploy_downrange_m"]), float(info["deploy_crossrange_m"])])
+    return np.array([float(info["range_downrange_m"]), float(info["range_crossrange_m"])])
+
+
+def _with_knobs(fam, x: np.ndarray, d: np.ndarray, j_rev: int | None) -> np.ndarray:
+    y = np.array(x, dtype=float)
+    y[: fam.n_knots] += d[0]
+    if j_rev is not None:
+        y[j_rev] += d[1]
+    return np.clip(y, 0.0, 1.0)
+
+
+def on_target_flight(fly, fam, x: np.ndarray, jac: dict) -> tuple[float, np.ndarray, int]:
+    """Put candidate ``x`` on the target: returns (the lowest J flown, its point, episodes).
+
+    The two knobs are a uniform offset of every magnitude knot (the downrange) and the last
+    reversal (the crossrange); a Newton solve of the miss vector (:func:`miss_vector`) over
+    them, its Jacobian by finite differences (:data:`ON_TARGET_STEP`) and Broyden's update
+    after each step, kept in ``jac`` from candidate to candidate of a run (refreshed when a
+    full step does not halve the miss), steps clipped to :data:`ON_TARGET_MAX_STEP`; it stops
+    within :data:`ON_TARGET_TOL_M` or after :data:`ON_TARGET_ITERATIONS` steps, and does not
+    start beyond :data:`ON_TARGET_REACH_M`. Every
+    flown point is a candidate (the unprojected ``x`` too), so the result is never worse
+    than ``x`` and a case whose optimum lies off the target keeps it. ``fly(x)`` returns the
+    env's final ``info`` of ``fam.decode(x)``.
+    """
+    x = np.asarray(x, dtype=float)
+    j_rev = fam.last_reversal(x)
+    n_d = 1 if j_rev is None else 2
+    info = fly(x)
+    n = 1
+    best_j, best_x = float(info["J"]), x
+    r = miss_vector(info)
+    d = np.zeros(2)
+    a = jac.get("A")
+    for _ in range(ON_TARGET_ITERATIONS):
+        if not (ON_TARGET_TOL_M < float(np.hypot(*r)) <= ON_TARGET_REACH_M):
+            break
+        if a is None:  # finite differences at the present point
+            a = np.zeros((2, 2))
+            for i in range(n_d):
+                e = np.zeros(2)
+                e[i] = ON_TARGET_STEP[i]
+                xi = _with_knobs(fam, x, d + e, j_rev)
+                info_i = fly(xi)
+                n += 1
+                if float(info_i["J"]) < best_j:
+                    best_j, best_x = float(info_i["J"]), xi
+                a[:, i] = (miss_vector(info_i) - r) / ON_TARGET_STEP[i]
+        step = np.zeros(2)
+        step[:n_d] = np.linalg.lstsq(a[:, :n_d], -r, rcond=None)[0]
+        if not np.all(np.isfinite(step)):
+            a = None
+            break
+        clipped = bool(np.any(np.abs(step) > ON_TARGET_MAX_STEP))
+        step = np.clip(step, -ON_TARGET_MAX_STEP, ON_TARGET_MAX_STEP)
+        x1 = _with_knobs(fam, x, d + step, j_rev)
+        info1 = fly(x1)
+        n += 1
+        if float(info1["J"]) < best_j:
+            best_j, best_x = float(info1["J"]), x1
+        r1 = miss_vector(info1)
+        a = a + np.outer(r1 - r - a @ step, step) / float(step @ step)  # Broyden
+        if not clipped and float(np.hypot(*r1)) > 0.5 * float(np.hypot(*r)):
+            a = None  # a poor full step: a fresh Jacobian next
+        if float(np.hypot(*r1)) < float(np.hypot(*r)):
+            d, r = d + step, r1
+    jac["A"] = a
+    return best_j, best_x, n
+
+
 def _cma_run(
     objective,
     x0: np.ndarray,
@@ -581,7 +690,8 @@ def _cma_run(
 
     ``popsize``: cma's population (None: its default, 4 + 3 ln n); ``mask``: search only the
     coordinates where it is True, the others held at ``x0``'s values; ``tolfun``: cma's stop
-    on the function value (the run also ends at ``max_evals``)."""
+    on the function value (the run also ends at ``max_evals``). ``objective(x)`` returns J, or
+    (J, the point actually flown), which is then the point kept (the on-target search)."""
     import cma
 
     x0 = np.clip(np.asarray(x0, dtype=float), 0.0, 1.0)
@@ -599,17 +709,23 @@ def _cma_run(
     if popsize is not None:
         opts["popsize"] = int(popsize)
     es = cma.CMAEvolutionStrategy(list(x0[free]) + [0.5] * (k < 2), sigma0, opts)
-    best_x = x0
-    best_f, n = objective(best_x), 1  # the start point counts: a warm start never loses
+
+    def score(x):
+        v = objective(x)
+        return (float(v[0]), np.asarray(v[1], dtype=float)) if isinstance(v, tuple) else (
+            float(v), np.asarray(x, dtype=float))
+
+    best_f, best_x = score(x0)  # the start point counts: a warm start never loses
+    n = 1
     while not es.stop():
         zs = es.ask()
-        xs = [full(np.asarray(z)) for z in zs]
-        fs = [objective(x) for x in xs]
-        n += len(xs)
+        scored = [score(full(np.asarray(z))) for z in zs]
+        fs = [v for v, _ in scored]
+        n += len(zs)
         es.tell(zs, fs)
         i = int(np.argmin(fs))
         if fs[i] < best_f:
-            best_x, best_f = np.asarray(xs[i], dtype=float), float(fs[i])
+            best_f, best_x = scored[i]
     return best_x, best_f, n
 
 
@@ -750,19 +866,31 @@ def solve_case(env, case: dict, settings: OracleSettings, case_index: int = 0) -
     def run(fam, x0, sigma0, budget, seed, objective="J", popsize=None, mask=None):
         nonlocal evals
         first: list[float] = []
+        project = s.on_target and ranged and objective == "J" and mask is None
+        jac: dict = {}
+
+        def fly(x):
+            nonlocal evals
+            evals += 1
+            return fly_profile(env, case, fam.decode(x))
 
         def f(x):
-            info = fly_profile(env, case, fam.decode(x))
-            v = float(info["J"]) if objective == "J" else _miss_of(info, ranged)
+            if project:  # the lowest J on the way to the target, and its point
+                v, x_flown, _ = on_target_flight(fly, fam, x, jac)
+                out = (v, x_flown)
+            else:
+                info = fly(x)
+                v = float(info["J"]) if objective == "J" else _miss_of(info, ranged)
+                out = v
             if not first:
                 first.append(v)
-            return v
+            return out
 
         if budget == 0:  # the start point alone
-            x, fx, n = np.asarray(x0, dtype=float), f(x0), 1
+            v = f(x0)
+            x, fx = (v[1], v[0]) if isinstance(v, tuple) else (np.asarray(x0, dtype=float), v)
         else:
-            x, fx, n = _cma_run(f, x0, sigma0, budget, seed, popsize, mask, s.tolfun)
-        evals += n
+            x, fx, _ = _cma_run(f, x0, sigma0, budget, seed, popsize, mask, s.tolfun)
         return x, fx, first[0]
 
     rng = np.random.default_rng([s.seed, case_index])

@@ -730,3 +730,92 @@ def test_resume_into_a_new_folder_breaks_a_stale_lock(tmp_path):
                "--restarts", "1", "--max-evals", "10", "--refine-evals", "0", "--no-progress",
                "--out", str(out), "--resume"])  # fmt: skip
     assert rc == 0 and (out / "oracle.json").is_file() and not lock_path(out).exists()
+
+
+# ------------------------------------------------------------------------ the on-target search
+def _linear_miss_fly(calls):
+    """A stand-in flight on the 4-knot, 2-reversal family: the landing point moves with the
+    mean magnitude and the last (lowest) reversal as a smooth, slightly nonlinear map, and J
+    is a smooth shape term plus the cone of the landing term."""
+
+    def fly(x):
+        x = np.asarray(x, dtype=float)
+        calls.append(x.copy())
+        level, last = float(x[:4].mean()), float(x[4:].min())
+        dr = 40e3 * (level - 0.4) + 3e3 * (last - 0.3) + 2e4 * (level - 0.4) ** 2
+        xr = -15e3 * (last - 0.3) + 1e3 * (level - 0.4)
+        j = 1.0 + float(np.std(x[:4])) + 2e-4 * math.hypot(dr, xr)
+        return {"J": j, "range_downrange_m": dr, "range_crossrange_m": xr}
+
+    return fly
+
+
+def test_on_target_flight_nulls_the_miss_and_keeps_the_lowest_j():
+    """From a start 3.4 km / 1.4 km off, the Newton solve over the uniform magnitude offset and
+    the last reversal lands within ON_TARGET_TOL_M; the J it returns is the lowest of every
+    point it flew and belongs to the point it returns; a second candidate reuses the
+    run's Jacobian (no finite differences) and needs fewer episodes."""
+    from agents.oracle import (
+        ON_TARGET_ITERATIONS,
+        ON_TARGET_TOL_M,
+        _SpeedFamily,
+        miss_vector,
+        on_target_flight,
+    )
+
+    fam = _SpeedFamily(np.linspace(1000.0, 7000.0, 4), 2)
+    calls: list[np.ndarray] = []
+    fly = _linear_miss_fly(calls)
+    x0 = np.array([0.4, 0.45, 0.5, 0.55, 0.9, 0.4])  # mean 0.475, last reversal 0.4
+    start = fly(x0)
+    calls.clear()
+    assert np.hypot(*miss_vector(start)) > 3e3
+    jac: dict = {}
+    j, x, n = on_target_flight(fly, fam, x0, jac)
+    assert n == len(calls) and n <= 1 + 3 * ON_TARGET_ITERATIONS
+    landed = fly(x)
+    assert np.hypot(*miss_vector(landed)) <= ON_TARGET_TOL_M
+    assert landed["J"] == j == min(_linear_miss_fly([])(c)["J"] for c in calls)
+    assert j < start["J"]
+    # only the knobs moved: the magnitudes' shape and the first reversal are the candidate's
+    assert np.allclose(np.diff(x[:4]), np.diff(x0[:4])) and x[4] == x0[4]
+    calls.clear()
+    j2, x2, n2 = on_target_flight(fly, fam, x0 + np.array([0.02, 0, 0, 0, 0, 0.01]), jac)
+    assert n2 < n and np.hypot(*miss_vector(fly(x2))) <= ON_TARGET_TOL_M
+
+
+def test_on_target_flight_never_loses_an_off_target_optimum():
+    """Where J is lowest off the target (here J falls as the landing moves downrange), the
+    result is the lowest J flown, not the on-target point: never above the candidate's own."""
+    from agents.oracle import _SpeedFamily, on_target_flight
+
+    fam = _SpeedFamily(np.linspace(1000.0, 7000.0, 4), 2)
+    x0 = np.array([0.6, 0.6, 0.6, 0.6, 0.9, 0.5])
+
+    def fly(x):
+        dr = 40e3 * (float(np.mean(x[:4])) - 0.4)
+        return {"J": 5.0 - 1e-4 * dr, "range_downrange_m": dr, "range_crossrange_m": 0.0}
+
+    j, x, n = on_target_flight(fly, fam, x0, {})
+    assert n > 1 and j == fly(x)["J"] < fly(x0)["J"]
+    assert j < fly(np.array([0.4, 0.4, 0.4, 0.4, 0.9, 0.5]))["J"]  # the on-target point's J
+
+
+def test_on_target_search_lands_on_the_target_in_the_env():
+    """On the range variant's nominal case a 60-candidate on-target search lands within 1 km
+    and below the J of the plain search of the same budget (whose best lands kilometres off,
+    on J's cone); its J is the env's J of the stored profile, replayed."""
+    env = make_env("EntryGuidanceRange-v0")
+    rows = {}
+    for on in (False, True):
+        st = OracleSettings(n_knots=4, restarts=1, max_evals=60, refine_knots=0,
+                            refine_evals=0, start="random", reach_evals=0, on_target=on)  # fmt: skip
+        rows[on] = solve_case(env, nominal_case(), st)
+    row = rows[True]
+    assert row["range_miss_m"] < 1e3 < 5e3 < rows[False]["range_miss_m"]
+    assert row["J"] < rows[False]["J"]
+    info = fly_profile(make_env("EntryGuidanceRange-v0"), nominal_case(), _profile_of(row))
+    assert info["J"] == row["J"]
+    assert row["evaluations"] > rows[False]["evaluations"]  # a candidate costs more than one
+    with pytest.raises(InputError, match="--on-target"):
+        OracleSettings(on_target="yes")
