@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -808,8 +809,7 @@ def test_on_target_search_lands_on_the_target_in_the_env():
     env = make_env("EntryGuidanceRange-v0")
     rows = {}
     for on in (False, True):
-        st = OracleSettings(n_knots=4, restarts=1, max_evals=60, refine_knots=0,
-                            refine_evals=0, start="random", reach_evals=0, on_target=on)  # fmt: skip
+        st = replace(TINY, max_evals=60, on_target=on)
         rows[on] = solve_case(env, nominal_case(), st)
     row = rows[True]
     assert row["range_miss_m"] < 1e3 < 5e3 < rows[False]["range_miss_m"]
