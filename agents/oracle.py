@@ -712,8 +712,11 @@ def _cma_run(
 
     def score(x):
         v = objective(x)
-        return (float(v[0]), np.asarray(v[1], dtype=float)) if isinstance(v, tuple) else (
-            float(v), np.asarray(x, dtype=float))
+        return (
+            (float(v[0]), np.asarray(v[1], dtype=float))
+            if isinstance(v, tuple)
+            else (float(v), np.asarray(x, dtype=float))
+        )
 
     best_f, best_x = score(x0)  # the start point counts: a warm start never loses
     n = 1
