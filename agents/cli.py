@@ -299,7 +299,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def cmd_oracle(args: argparse.Namespace) -> int:
-    from agents.oracle import OracleSettings, check_starts, make_env, run_oracle
+    from agents.oracle import OracleSettings, check_starts, is_ranged, make_env, run_oracle
     from entry_gym.cli import check_out_dir, write_run_metadata
     from entry_gym.envs.dispersions import read_case_file
     from entry_gym.errors import InputError
@@ -325,6 +325,9 @@ def cmd_oracle(args: argparse.Namespace) -> int:
                         refine_sigma=args.refine_sigma,
                         on_target=args.on_target)  # fmt: skip
     env = make_env(args.env)  # a bad --env fails before any work
+    if st.on_target and not is_ranged(env):
+        raise InputError(f"--on-target: {args.env} judges no landing site (the range variants "
+                         "EntryGuidanceRange-v0 and -v1 do)")  # fmt: skip
     check_starts(st, env, cases)  # so do a bad policy spec and a --start-oracle of other cases
     out = Path(args.out)
     check_out_dir("--out", out)
@@ -746,7 +749,7 @@ def add_subcommands(sub) -> None:
                     "solve of its downrange and crossrange miss over a uniform magnitude "
                     "offset and its last reversal) and score it by the lowest J flown on the "
                     "way: CMA-ES then searches the smooth on-target surface rather than the "
-                    "cone of J's landing term; the caps count candidates (1-10 episodes "
+                    "cone of J's landing term; the caps count candidates (1-13 episodes "
                     "each)")  # fmt: skip
     op.add_argument("--seed", type=int, default=0, help="seed of the search")
     op.add_argument("--workers", type=int, default=1, help="processes (one case each)")

@@ -819,3 +819,11 @@ def test_on_target_search_lands_on_the_target_in_the_env():
     assert row["evaluations"] > rows[False]["evaluations"]  # a candidate costs more than one
     with pytest.raises(InputError, match="--on-target"):
         OracleSettings(on_target="yes")
+
+
+def test_on_target_is_refused_where_no_landing_site_is_judged(tmp_path, capsys):
+    rc = main(["oracle", "--env", "EntryGuidance-v0", "--cases", str(NOMINAL), "--out",
+               str(tmp_path / "o"), "--on-target", "--no-progress"])  # fmt: skip
+    err = capsys.readouterr().err
+    assert rc == 2 and "--on-target" in err and "no landing site" in err
+    assert not (tmp_path / "o").exists()
