@@ -493,11 +493,15 @@ class _SpeedFamily:
         return encode(profile, self.speeds, self.n_rev)
 
     def last_reversal(self, x) -> int | None:
-        """Index in ``x`` of the last (lowest-speed) reversal; None without reversals."""
-        if self.n_rev == 0:
-            return None
+        """Index in ``x`` of the last (lowest-speed) reversal that is flown; None without one
+        (a reversal at the bottom of the span, e.g. a padded or parked one, never fires:
+        the guided flight ends at the gate speed)."""
         k = self.n_knots
-        return k + int(np.argmin(np.asarray(x, dtype=float)[k : k + self.n_rev]))
+        v = np.asarray(x, dtype=float)[k : k + self.n_rev]
+        live = np.flatnonzero(v > 2.0 * ON_TARGET_STEP[1])
+        if live.size == 0:
+            return None
+        return k + int(live[np.argmin(v[live])])
 
     def finer(self, extra: int) -> _SpeedFamily:
         k = self.n_knots + extra
@@ -592,7 +596,8 @@ ON_TARGET_TOL_M = 3.0
 #: Newton steps of the on-target solve per candidate (each one episode).
 ON_TARGET_ITERATIONS = 4
 #: [0, 1] finite-difference steps of the on-target Jacobian: the uniform magnitude offset
-#: (0.9 deg) and the last reversal (1 % of the knot span's speed, or of the +-10 s shift).
+#: (knots over speed: 0.9 deg; a policy flight's offsets: 0.1 deg) and the last reversal (1 %
+#: of the knot span's speed; a policy flight's: 0.2 s of its +-10 s shift).
 ON_TARGET_STEP = (0.005, 0.01)
 #: [0, 1] the largest on-target Newton step of each knob.
 ON_TARGET_MAX_STEP = 0.1
@@ -620,60 +625,76 @@ def _with_knobs(fam, x: np.ndarray, d: np.ndarray, j_rev: int | None) -> np.ndar
 def on_target_flight(fly, fam, x: np.ndarray, jac: dict) -> tuple[float, np.ndarray, int]:
     """Put candidate ``x`` on the target: returns (the lowest J flown, its point, episodes).
 
-    The two knobs are a uniform offset of every magnitude knot (the downrange) and the last
-    reversal (the crossrange); a Newton solve of the miss vector (:func:`miss_vector`) over
+    The knobs are a uniform offset of every magnitude knot (the downrange) and the last
+    reversal that is flown (the crossrange; none when the profile has no reversal, and then
+    only the downrange is solved); a Newton solve of the miss (:func:`miss_vector`) over
     them, its Jacobian by finite differences (:data:`ON_TARGET_STEP`) and Broyden's update
     after each step, kept in ``jac`` from candidate to candidate of a run (refreshed when a
     full step does not halve the miss), steps clipped to :data:`ON_TARGET_MAX_STEP`; it stops
     within :data:`ON_TARGET_TOL_M` or after :data:`ON_TARGET_ITERATIONS` steps, and does not
-    start beyond :data:`ON_TARGET_REACH_M`. Every
-    flown point is a candidate (the unprojected ``x`` too), so the result is never worse
-    than ``x`` and a case whose optimum lies off the target keeps it. ``fly(x)`` returns the
-    env's final ``info`` of ``fam.decode(x)``.
+    start beyond :data:`ON_TARGET_REACH_M`. A flight without a finite miss (a failed ending)
+    ends the solve. Every flown point is a candidate (the unprojected ``x`` too), so the
+    result is never worse than ``x`` and a case whose optimum lies off the target keeps it.
+    ``fly(x)`` returns the env's final ``info`` of ``fam.decode(x)``.
     """
     x = np.asarray(x, dtype=float)
     j_rev = fam.last_reversal(x)
     n_d = 1 if j_rev is None else 2
-    info = fly(x)
-    n = 1
-    best_j, best_x = float(info["J"]), x
-    r = miss_vector(info)
+    best = [float("inf"), x]
+    n = 0
+
+    def flown(xi):
+        nonlocal n
+        info = fly(xi)
+        n += 1
+        if float(info["J"]) < best[0]:
+            best[0], best[1] = float(info["J"]), xi
+        r = miss_vector(info)[:n_d]
+        return r if bool(np.all(np.isfinite(r))) else None
+
+    r = flown(x)
     d = np.zeros(2)
     a = jac.get("A")
+    a = None if a is None or a.shape != (n_d, n_d) else a
     for _ in range(ON_TARGET_ITERATIONS):
-        if not (ON_TARGET_TOL_M < float(np.hypot(*r)) <= ON_TARGET_REACH_M):
+        if r is None or not (ON_TARGET_TOL_M < float(np.linalg.norm(r)) <= ON_TARGET_REACH_M):
             break
         if a is None:  # finite differences at the present point
-            a = np.zeros((2, 2))
+            a = np.zeros((n_d, n_d))
             for i in range(n_d):
                 e = np.zeros(2)
                 e[i] = ON_TARGET_STEP[i]
-                xi = _with_knobs(fam, x, d + e, j_rev)
-                info_i = fly(xi)
-                n += 1
-                if float(info_i["J"]) < best_j:
-                    best_j, best_x = float(info_i["J"]), xi
-                a[:, i] = (miss_vector(info_i) - r) / ON_TARGET_STEP[i]
+                ri = flown(_with_knobs(fam, x, d + e, j_rev))
+                if ri is None:
+                    break
+                a[:, i] = (ri - r) / ON_TARGET_STEP[i]
+            else:
+                ri = r
+            if ri is None:
+                a = None
+                break
         step = np.zeros(2)
-        step[:n_d] = np.linalg.lstsq(a[:, :n_d], -r, rcond=None)[0]
-        if not np.all(np.isfinite(step)):
+        try:
+            step[:n_d] = np.linalg.lstsq(a, -r, rcond=None)[0]
+        except np.linalg.LinAlgError:
             a = None
             break
         clipped = bool(np.any(np.abs(step) > ON_TARGET_MAX_STEP))
         step = np.clip(step, -ON_TARGET_MAX_STEP, ON_TARGET_MAX_STEP)
-        x1 = _with_knobs(fam, x, d + step, j_rev)
-        info1 = fly(x1)
-        n += 1
-        if float(info1["J"]) < best_j:
-            best_j, best_x = float(info1["J"]), x1
-        r1 = miss_vector(info1)
-        a = a + np.outer(r1 - r - a @ step, step) / float(step @ step)  # Broyden
-        if not clipped and float(np.hypot(*r1)) > 0.5 * float(np.hypot(*r)):
+        if not np.all(np.isfinite(step)) or not np.any(step):
+            a = None
+            break
+        r1 = flown(_with_knobs(fam, x, d + step, j_rev))
+        if r1 is None:
+            break
+        s_ = step[:n_d]
+        a = a + np.outer(r1 - r - a @ s_, s_) / float(s_ @ s_)  # Broyden
+        if not clipped and float(np.linalg.norm(r1)) > 0.5 * float(np.linalg.norm(r)):
             a = None  # a poor full step: a fresh Jacobian next
-        if float(np.hypot(*r1)) < float(np.hypot(*r)):
+        if float(np.linalg.norm(r1)) < float(np.linalg.norm(r)):
             d, r = d + step, r1
-    jac["A"] = a
-    return best_j, best_x, n
+    jac["A"] = a if a is not None and bool(np.all(np.isfinite(a))) else None
+    return best[0], best[1], n
 
 
 def _cma_run(
@@ -1282,6 +1303,9 @@ def run_oracle(
     from tqdm.auto import tqdm
 
     probe = make_env(env_spec)  # fails early on a bad spec
+    if settings.on_target and not is_ranged(probe):
+        raise InputError(f"--on-target: {env_spec} judges no landing site (the range variants "
+                         "EntryGuidanceRange-v0 and -v1 do)")  # fmt: skip
     old = read_oracle(out_dir) if resume and (Path(out_dir) / "oracle.json").is_file() else None
     if "nominal" in start_list(settings.start) and settings.start_profile is None:
         stored = None if old is None else (old[1].get("settings") or {}).get("start_profile")
