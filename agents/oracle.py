@@ -130,11 +130,14 @@ class OracleSettings:
     policy's flight: a candidate, no evidence; None: ``max_evals``; 0: the start point alone);
     ``refine_sigma``: the initial step of the finer-knot run on [0, 1] (None: ``polish_sigma``
     with polish runs, else half of ``sigma0``); ``on_target``: in the range variants, every
-    candidate of a J search is first put on the target (:func:`on_target_flight`: a Newton
+    candidate of a J search over all coordinates (not the reversal-only stage, not the miss
+    search) is first put on the target (:func:`on_target_flight`: a Newton
     solve of its downrange and crossrange miss over a uniform offset of its magnitudes and
     its last reversal) and scored by the lowest J flown on the way, so CMA-ES searches the
     smooth on-target surface instead of crawling along the cone of J's landing term (the
-    caps then count candidates, each 1 to ``1 + 3 * ON_TARGET_ITERATIONS`` episodes);
+    caps then count candidates, each 1 to ``1 + 3 * ON_TARGET_ITERATIONS`` episodes, a
+    restart's start J is its start point's after that solve, and ``candidate_evals`` 0 costs up to
+    as many episodes);
     ``reversal_evals``: [episodes] of a first stage per
     restart that searches the reversal speeds alone at the start point's magnitudes (0: none);
     ``sigma0``: initial step on [0, 1]; ``reach_threshold_m``: [m] a miss beyond this triggers

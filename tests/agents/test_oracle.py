@@ -786,37 +786,108 @@ def test_on_target_flight_nulls_the_miss_and_keeps_the_lowest_j():
 
 
 def test_on_target_flight_never_loses_an_off_target_optimum():
-    """Where J is lowest off the target (here J falls as the landing moves downrange), the
-    result is the lowest J flown, not the on-target point: never above the candidate's own."""
+    """Where J is lowest off the target (here at 8 km downrange, where the candidate lands),
+    every probe goes uphill and the candidate itself is returned; where J falls on the way
+    (J falling with the downrange), the lowest J flown is returned, not the on-target point."""
     from agents.oracle import _SpeedFamily, on_target_flight
 
     fam = _SpeedFamily(np.linspace(1000.0, 7000.0, 4), 2)
     x0 = np.array([0.6, 0.6, 0.6, 0.6, 0.9, 0.5])
 
-    def fly(x):
-        dr = 40e3 * (float(np.mean(x[:4])) - 0.4)
-        return {"J": 5.0 - 1e-4 * dr, "range_downrange_m": dr, "range_crossrange_m": 0.0}
+    def dr_of(x):
+        return 40e3 * (float(np.mean(x[:4])) - 0.4)
 
-    j, x, n = on_target_flight(fly, fam, x0, {})
-    assert n > 1 and j == fly(x)["J"] < fly(x0)["J"]
-    assert j < fly(np.array([0.4, 0.4, 0.4, 0.4, 0.9, 0.5]))["J"]  # the on-target point's J
+    def valley(x):
+        return {"J": 5.0 + 1e-4 * abs(dr_of(x) - 8e3), "range_downrange_m": dr_of(x),
+                "range_crossrange_m": 0.0}  # fmt: skip
+
+    j, x, n = on_target_flight(valley, fam, x0, {})
+    assert n > 1 and j == valley(x0)["J"] and np.array_equal(x, x0)
+
+    def slope(x):
+        return {"J": 5.0 - 1e-4 * dr_of(x), "range_downrange_m": dr_of(x),
+                "range_crossrange_m": 0.0}  # fmt: skip
+
+    j, x, n = on_target_flight(slope, fam, x0, {})
+    assert n > 1 and j == slope(x)["J"] < slope(x0)["J"]
+    assert j < slope(np.array([0.4, 0.4, 0.4, 0.4, 0.9, 0.5]))["J"]  # the on-target point's J
+
+
+def test_on_target_flight_survives_failed_flights_and_parked_reversals():
+    """A flight without a finite miss (a failed ending) in the middle of the solve ends it
+    with the best J so far, stores no broken Jacobian, and the next candidate solves; the
+    crossrange knob is the last reversal that is flown, not one parked at the span's bottom;
+    without a live reversal only the downrange is solved."""
+    from agents.oracle import ON_TARGET_TOL_M, _SpeedFamily, on_target_flight
+
+    fam = _SpeedFamily(np.linspace(1000.0, 7000.0, 4), 2)
+    calls: list[np.ndarray] = []
+    good = _linear_miss_fly(calls)
+    x0 = np.array([0.4, 0.45, 0.5, 0.55, 0.9, 0.4])
+    for bad_call in (2, 4):  # a finite-difference probe, a Newton step
+        count = [0]
+
+        def fly(x, bad_call=bad_call, count=count):
+            count[0] += 1
+            info = good(x)
+            if count[0] == bad_call:
+                info = {"J": 1e3, "range_downrange_m": math.nan, "range_crossrange_m": math.nan}
+            return info
+
+        jac: dict = {}
+        j, x, n = on_target_flight(fly, fam, x0, jac)
+        assert n == bad_call and math.isfinite(j) and j < 1e3
+        assert jac["A"] is None or np.all(np.isfinite(jac["A"]))
+        j2, x2, _ = on_target_flight(good, fam, x0, jac)
+        assert (
+            np.hypot(*[good(x2)[k] for k in ("range_downrange_m", "range_crossrange_m")])
+            <= ON_TARGET_TOL_M
+        )
+    parked = np.array([0.4, 0.45, 0.5, 0.55, 0.4, 0.0])  # the second reversal never fires
+    assert fam.last_reversal(parked) == 4
+    assert fam.last_reversal(np.array([0.4, 0.45, 0.5, 0.55, 0.0, 0.0])) is None
+    one = _SpeedFamily(np.linspace(1000.0, 7000.0, 4), 0)
+
+    def no_rev(x):
+        dr = 40e3 * (float(np.mean(x[:4])) - 0.4)
+        return {"J": 1.0 + 2e-4 * abs(dr), "range_downrange_m": dr, "range_crossrange_m": 5e3}
+
+    j, x, n = on_target_flight(no_rev, one, np.array([0.45, 0.5, 0.5, 0.55]), {})
+    assert abs(no_rev(x)["range_downrange_m"]) <= ON_TARGET_TOL_M and n <= 4
 
 
 def test_on_target_search_lands_on_the_target_in_the_env():
     """On the range variant's nominal case a 60-candidate on-target search lands within 1 km
     and below the J of the plain search of the same budget (whose best lands kilometres off,
-    on J's cone); its J is the env's J of the stored profile, replayed."""
+    on J's cone); its J is the env's J of the stored profile, replayed; ``evaluations``
+    counts every episode the search flew (all but the final replay)."""
+    import agents.oracle as oracle_module
+
     env = make_env("EntryGuidanceRange-v0")
-    rows = {}
+    rows, flights = {}, {}
+    real = oracle_module.fly_profile
     for on in (False, True):
-        st = replace(TINY, max_evals=60, on_target=on)
-        rows[on] = solve_case(env, nominal_case(), st)
+        count = [0]
+
+        def spy(*a, count=count):
+            count[0] += 1
+            return real(*a)
+
+        oracle_module.fly_profile = spy
+        try:
+            rows[on] = solve_case(env, nominal_case(), replace(TINY, max_evals=60, on_target=on))
+        finally:
+            oracle_module.fly_profile = real
+        flights[on] = count[0]
+    for on in (False, True):
+        assert rows[on]["evaluations"] == flights[on] - 1
+    assert rows[True]["evaluations"] > rows[False]["evaluations"]
     row = rows[True]
     assert row["range_miss_m"] < 1e3 < 5e3 < rows[False]["range_miss_m"]
     assert row["J"] < rows[False]["J"]
+    assert row["J_coarse"] == row["J"]  # the search's J is its returned point's, replayed
     info = fly_profile(make_env("EntryGuidanceRange-v0"), nominal_case(), _profile_of(row))
     assert info["J"] == row["J"]
-    assert row["evaluations"] > rows[False]["evaluations"]  # a candidate costs more than one
     with pytest.raises(InputError, match="--on-target"):
         OracleSettings(on_target="yes")
 
