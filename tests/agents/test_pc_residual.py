@@ -154,3 +154,44 @@ def test_crosswind_estimate_ignores_low_drag():
     est = CrosswindEstimator()
     est.update(view)
     assert math.isnan(est.last_meas_ms) and est.n == 0
+
+
+def _study():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "v1_residual_study.py"
+    spec = importlib.util.spec_from_file_location("v1_residual_study", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_the_studys_ridge_is_least_squares_at_zero_penalty_and_shrinks_above():
+    """The study's closed-form ridge against numpy's least squares (with an intercept) at a
+    vanishing penalty; a large penalty shrinks the prediction to the mean."""
+    st = _study()
+    rng = np.random.default_rng(5)
+    x = rng.normal(size=(200, 4)) * [1.0, 10.0, 0.1, 3.0] + 2.0
+    y = x @ rng.normal(size=(4, 2)) + rng.normal(size=(200, 2)) + [1.0, -2.0]
+    a = np.column_stack([x, np.ones(len(x))])
+    coef, *_ = np.linalg.lstsq(a, y, rcond=None)
+    np.testing.assert_allclose(st.Ridge(1e-12).fit(x, y).predict(x), a @ coef, atol=1e-8)
+    big = st.Ridge(1e6).fit(x, y).predict(x)
+    np.testing.assert_allclose(big, np.broadcast_to(y.mean(0), big.shape), atol=1e-3)
+    # held-out predictions never see their own rows: a pure-noise target is not predicted
+    noise = rng.normal(size=(200, 2))
+    cv = st.cv_predict(lambda: st.KernelRidge(1e-6, 0.5), x, noise, 5, rng)
+    assert st.residual_stats(noise, cv)["r2_down"] < 0.0
+
+
+def test_the_study_refuses_a_shipped_seed_and_a_missing_cache(tmp_path, capsys):
+    st = _study()
+    with pytest.raises(SystemExit) as e:
+        st.main(["--seed", "1011", "--refit", "--data", str(tmp_path / "x.npz")])
+    assert e.value.code == 2 and "--seed 1011" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as e:
+        st.main(["--refit", "--data", str(tmp_path / "none.npz")])
+    err = capsys.readouterr().err.strip()
+    assert e.value.code == 2 and len(err.splitlines()) == 1
+    assert err.startswith("v1_residual_study: error: --data") and "none.npz" in err
