@@ -409,8 +409,29 @@ def _pack(results: list[dict]) -> dict:
     }
 
 
-def probe(args, train: dict) -> None:
-    """Print the truth probe (``--probe``)."""
+def decide(best: dict, probed: dict, folds: int) -> None:
+    """Print the decision: a residual acting at a checkpoint can reach the 0.8 target only if
+    the miss is predictable there (held-out p95 |miss - predicted| below about 0.85 x p95
+    |miss|) AND the guidance can still move the deploy point there (the truth probe's p95
+    ratio below 0.85 too, when it was run). Guidance termination is reported, never chosen:
+    the command is frozen from there on."""
+    print(f"\nDecision (held-out: {folds}-fold; truth probe: --probe):")
+    ok = []
+    for name in CHECKPOINTS[:-1]:
+        r = min((b[1] for k, b in best.items() if k[0] == name),
+                key=lambda r: r["cv"]["p95_res"] / r["cv"]["p95_miss"])  # fmt: skip
+        pred = r["cv"]["p95_res"] / r["cv"]["p95_miss"]
+        auth = probed.get(name)
+        good = pred < 0.85 and (auth is None or auth < 0.85)
+        ok += [name] if good else []
+        a = "not probed" if auth is None else f"{auth:.3f}"
+        print(f"  {name}: held-out p95 ratio {pred:.3f} ({r['model']}), truth-shift p95 ratio "
+              f"{a}: {'PASS' if good else 'FAIL'}")  # fmt: skip
+    print(f"  -> {'build it, acting at ' + ok[0] if ok else 'stop: no checkpoint passes both'}")
+
+
+def probe(args, train: dict) -> dict[str, float]:
+    """Print the truth probe (``--probe``); returns its p95 ratio per checkpoint."""
     cases = training_cases(args.env, args.probe, args.seed)
     miss = train["miss"][: args.probe]
     t1 = time.perf_counter()
@@ -429,6 +450,10 @@ def probe(args, train: dict) -> None:
         print(f"| {name} | {m.mean():.3f} | {np.median(m):.3f} | {np.quantile(m, 0.95):.3f} | "
               f"{np.quantile(m, 0.95) / np.quantile(base, 0.95):.3f} | "
               f"{m.mean() / base.mean():.3f} |")  # fmt: skip
+    return {
+        name: float(np.quantile(got[:, j], 0.95) / np.quantile(base, 0.95))
+        for j, name in enumerate(PROBE_SPEEDS_MS)
+    }
 
 
 def apply(args, sets: dict, rows: list[dict]) -> None:
@@ -534,8 +559,7 @@ def _main(argv=None) -> None:
         m = d["miss_m"] / 1e3
         print(f"# {s}: {len(m)} flights, {int(d['failed'].sum())} failed, pc deploy miss mean "
               f"{np.nanmean(m):.3f} km, p95 {np.nanquantile(m, 0.95):.3f} km")  # fmt: skip
-    if args.probe:
-        probe(args, sets["train"])
+    probed = probe(args, sets["train"]) if args.probe else {}
     crosswind_report(np.concatenate([d["xw"] for d in sets.values()]))
     rows = study(sets, args.folds, args.seed)
     best = _print_rows(rows, args.folds)
@@ -543,12 +567,7 @@ def _main(argv=None) -> None:
         apply(args, sets, rows)
     out = path.with_suffix(".json")
     out.write_text(json.dumps({"args": vars(args), "rows": rows}, indent=1))
-    sel = min(best.values(), key=lambda b: b[1]["cv"]["p95_res"] / b[1]["cv"]["p95_miss"])
-    r = sel[1]
-    ratio = r["cv"]["p95_res"] / r["cv"]["p95_miss"]
-    print(f"\nbest held-out: {r['checkpoint']} {r['model']}: p95 |miss - predicted| / p95 "
-          f"|miss| = {ratio:.3f} ({args.folds}-fold on {r['n_train']} training cases); "
-          f"decision rule (< 0.85): {'PASS' if ratio < 0.85 else 'FAIL'}")  # fmt: skip
+    decide(best, probed, args.folds)
     print(f"# {time.perf_counter() - t0:.0f} s; rows in {out}")
 
 
