@@ -39,7 +39,7 @@ set; k-fold cross-validation on the training cases (``--folds``). Printed per ch
 and model: R^2 per component (held-out folds), and the number that matters, the p95 and mean
 of |miss - predicted| against the p95 and mean of |miss| (held-out folds, the selection set,
 the test set, the requirement cases; the last three from the model fitted on all training
-cases). Decision rule of the brief: a residual that shifts the aim by minus the predicted
+cases). Decision rule of the study: a residual that shifts the aim by minus the predicted
 miss can reach the 0.8 target only if the best checkpoint's held-out p95 |miss - predicted|
 is below about 0.85 x p95 |miss|.
 
