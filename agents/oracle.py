@@ -496,9 +496,10 @@ class _SpeedFamily:
         return encode(profile, self.speeds, self.n_rev)
 
     def last_reversal(self, x) -> int | None:
-        """Index in ``x`` of the last (lowest-speed) reversal that is flown; None without one
-        (a reversal at the bottom of the span, e.g. a padded or parked one, never fires:
-        the guided flight ends at the gate speed)."""
+        """Index in ``x`` of the last (lowest-speed) reversal above the bottom 2 % of the span;
+        None without one. A reversal at the bottom (a padded or parked one) never fires, the
+        guided flight ending at the gate speed, and one within 2 % of it (about 130 m/s above
+        the gate) has too little crossrange authority to be the knob: it is left as it is."""
         k = self.n_knots
         v = np.asarray(x, dtype=float)[k : k + self.n_rev]
         live = np.flatnonzero(v > 2.0 * ON_TARGET_STEP[1])
@@ -689,6 +690,7 @@ def on_target_flight(fly, fam, x: np.ndarray, jac: dict) -> tuple[float, np.ndar
             break
         r1 = flown(_with_knobs(fam, x, d + step, j_rev))
         if r1 is None:
+            a = None  # a failed flight: the Jacobian is not handed on
             break
         s_ = step[:n_d]
         a = a + np.outer(r1 - r - a @ s_, s_) / float(s_ @ s_)  # Broyden

@@ -134,7 +134,9 @@ def fly_record(env, pol, case: dict, apply=None) -> dict:
 
     ``apply = (checkpoint, model)``: at that checkpoint ``pol`` (an
     :class:`agents.pc_residual.AimShiftedPredictorCorrector`) moves its aim by minus the
-    model's predicted miss from the checkpoint's onboard features (the residual flown)."""
+    model's predicted miss from the checkpoint's onboard features (the residual flown); the
+    features are those after the checkpoint's guidance call, so the shift acts from the next
+    call on (one call later than :func:`fly_shifted`)."""
     obs, _ = env.reset(options={"case": case})
     pol.reset_episode(env)
     xw = CrosswindEstimator()
@@ -178,7 +180,7 @@ def fly_record(env, pol, case: dict, apply=None) -> dict:
 
 def fly_shifted(env, pol, case: dict, speed_ms: float, shift_m) -> float:
     """Fly ``case`` with the aim moved by ``shift_m`` (down, cross) [m] from the first guided
-    call at or below ``speed_ms`` on; the true deploy miss [m]."""
+    call at or below ``speed_ms`` on (that call included); the true deploy miss [m]."""
     obs, _ = env.reset(options={"case": case})
     pol.reset_episode(env)
     done = False
@@ -527,18 +529,34 @@ def _main(argv=None) -> None:
                     help="TRUTH probe of the control authority on the first N training cases: "
                          "the aim moved by minus the true miss from each checkpoint")  # fmt: skip
     args = ap.parse_args(argv)
+    from entry_gym.errors import InputError
+
     if args.seed in (1010, 1011, 1012):
-        ap.error(f"--seed {args.seed}: used by a shipped case set (1010-1012)")
+        raise InputError(f"--seed {args.seed}: used by a shipped case set (1010-1012)")
+    if args.folds < 2:
+        raise InputError(f"--folds {args.folds}: must be an integer >= 2")
     if args.n_train < 2 * args.folds:
-        ap.error(f"--n-train {args.n_train}: need at least 2 x --folds")
+        raise InputError(f"--n-train {args.n_train}: need at least 2 x --folds ({args.folds})")
+    if not 0 <= args.probe <= args.n_train:
+        raise InputError(f"--probe {args.probe}: must be in [0, --n-train] ([0, {args.n_train}])")
+    names = [n for n in args.apply.split(",") if n] if args.apply else []
+    for n in names:
+        if n not in CHECK_SPEEDS_MS:
+            raise InputError(f"--apply {n!r}: not one of {','.join(CHECK_SPEEDS_MS)} (the "
+                             "checkpoints where the guidance can still act)")  # fmt: skip
+    args.apply = ",".join(names)
     path = Path(args.data)
     t0 = time.perf_counter()
+    provenance = {"seed": args.seed, "n_train": args.n_train, "n_cases": args.n_cases,
+                  "env": str(args.env)}  # fmt: skip
     if args.refit:
         if not path.is_file():
-            from entry_gym.errors import InputError
-
             raise InputError(f"--data {args.data}: no such file (run without --refit first)")
         raw = np.load(path)
+        stored = json.loads(str(raw["provenance"])) if "provenance" in raw.files else None
+        if stored != provenance:
+            raise InputError(f"--data {args.data}: flown with {stored}, not this command's "
+                             f"{provenance} (--seed, --n-train, --n-cases, --env)")  # fmt: skip
         sets = {s: {k.split("/", 1)[1]: raw[k] for k in raw.files if k.startswith(s + "/")}
                 for s in ("train", "selection", "test", "requirement")}  # fmt: skip
         sets = {s: d for s, d in sets.items() if d}
@@ -554,7 +572,8 @@ def _main(argv=None) -> None:
             print(f"# flew {len(cases)} {s} cases in {time.perf_counter() - t1:.0f} s",
                   flush=True)  # fmt: skip
             path.parent.mkdir(parents=True, exist_ok=True)
-            np.savez(path, **{f"{k}/{n}": v for k, d in sets.items() for n, v in d.items()})
+            np.savez(path, provenance=np.array(json.dumps(provenance)),
+                     **{f"{k}/{n}": v for k, d in sets.items() for n, v in d.items()})  # fmt: skip
     for s, d in sets.items():
         m = d["miss_m"] / 1e3
         print(f"# {s}: {len(m)} flights, {int(d['failed'].sum())} failed, pc deploy miss mean "

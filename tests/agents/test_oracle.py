@@ -837,7 +837,7 @@ def test_on_target_flight_survives_failed_flights_and_parked_reversals():
         jac: dict = {}
         j, x, n = on_target_flight(fly, fam, x0, jac)
         assert n == bad_call and math.isfinite(j) and j < 1e3
-        assert jac["A"] is None or np.all(np.isfinite(jac["A"]))
+        assert jac["A"] is None  # a failed flight hands no Jacobian on
         j2, x2, _ = on_target_flight(good, fam, x0, jac)
         assert (
             np.hypot(*[good(x2)[k] for k in ("range_downrange_m", "range_crossrange_m")])

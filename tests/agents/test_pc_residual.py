@@ -4,6 +4,7 @@ the aim shift of the predictor-corrector and the onboard crosswind estimate."""
 from __future__ import annotations
 
 import copy
+import json
 import math
 from types import SimpleNamespace
 
@@ -78,8 +79,11 @@ def test_unshifted_it_is_the_frozen_pc_and_a_shift_moves_the_deploy_point(env_an
 
 
 def test_the_shifted_policy_reads_no_truth(env_and_case):
-    """A change of the case's truth after reset (density scale, winds: never in the onboard
-    view at the first call) leaves the first guided command and its shift unchanged."""
+    """A change of the case's truth after reset (density scale and profile, winds, the aero
+    table, the true mass, the case record: never in the onboard view at the first call)
+    leaves the first guided command, its shift and the residual study's onboard features
+    unchanged."""
+    from benchmarks.v1_residual_study import _features
     from entry_gym.sim.dynamics import N_WIND_NODES, P_DENSITY_SCALE, P_WIND_EAST0
 
     env, case = env_and_case
@@ -87,13 +91,19 @@ def test_the_shifted_policy_reads_no_truth(env_and_case):
     other = copy.deepcopy(env)
     other._p[P_DENSITY_SCALE] *= 1.3
     other._p[P_WIND_EAST0 : P_WIND_EAST0 + N_WIND_NODES] += 25.0
+    other._aero[...] *= 1.2
+    other._dpert[...] += 0.05
+    other._y[6] *= 1.03
+    other.case = {**(other.case or {}), "cl_scale": 1.4, "density_scale": 0.7}
     got = []
     for e in (env, other):
         pol = AimShiftedPredictorCorrector()
         pol.reset_episode(e)
         pol.shift_aim(1200.0, -900.0)
         pol.holding = False
-        got.append((pol.guidance(), tuple(pol.target)))
+        cmd = pol.guidance()
+        feats = _features(e, pol, e.onboard_view(), CrosswindEstimator(), dict(pol.last_call))
+        got.append((cmd, tuple(pol.target), tuple(feats)))
     assert got[0] == got[1]
 
 
@@ -189,7 +199,23 @@ def test_the_study_refuses_a_shipped_seed_and_a_missing_cache(tmp_path, capsys):
     st = _study()
     with pytest.raises(SystemExit) as e:
         st.main(["--seed", "1011", "--refit", "--data", str(tmp_path / "x.npz")])
-    assert e.value.code == 2 and "--seed 1011" in capsys.readouterr().err
+    err = capsys.readouterr().err.strip()
+    assert e.value.code == 2 and len(err.splitlines()) == 1 and "--seed 1011" in err
+    for argv, flag in ((["--folds", "0"], "--folds 0"), (["--folds", "1"], "--folds 1"),
+                       (["--probe", "-1"], "--probe -1"), (["--probe", "900"], "--probe 900"),
+                       (["--apply", "term"], "--apply 'term'"),
+                       (["--apply", "v3000,v1000"], "--apply 'v1000'")):  # fmt: skip
+        with pytest.raises(SystemExit) as e:
+            st.main([*argv, "--refit", "--data", str(tmp_path / "x.npz")])
+        err = capsys.readouterr().err.strip()
+        assert e.value.code == 2 and len(err.splitlines()) == 1 and flag in err, (argv, err)
+    # a cache flown with other draws is refused, naming what differs
+    np.savez(tmp_path / "other.npz", provenance=np.array(json.dumps(
+        {"seed": 7, "n_train": 800, "n_cases": 1000, "env": str(st.ENV)})))  # fmt: skip
+    with pytest.raises(SystemExit) as e:
+        st.main(["--refit", "--data", str(tmp_path / "other.npz")])
+    err = capsys.readouterr().err.strip()
+    assert e.value.code == 2 and len(err.splitlines()) == 1 and "'seed': 7" in err
     with pytest.raises(SystemExit) as e:
         st.main(["--refit", "--data", str(tmp_path / "none.npz")])
     err = capsys.readouterr().err.strip()
