@@ -1387,10 +1387,19 @@ def _variant(env) -> str:
     return "v1" if is_v1(env) else ("range" if is_ranged(env) else "gate")
 
 
+def _v1_settings(env) -> dict:
+    """The v1 settings that change the flight or J: all but ``predicted_miss`` (observation
+    entries predicted from the onboard view; the physics, the cases and J are v1's)."""
+    d = env.config.v1.model_dump()
+    d.pop("predicted_miss", None)
+    return d
+
+
 def check_oracle_env(path: str | Path, env_config) -> None:
     """InputError unless the oracle of ``path`` was solved on an env of the same family as
     ``env_config`` (the gate-altitude v0, v0-range or v1: their J differ), and for v1 on the
-    same v1 settings (a preset changes the navigation, the winds and the terms)."""
+    same v1 settings (a preset changes the navigation, the winds and the terms; the
+    predicted-miss observation entries do not count, :func:`_v1_settings`)."""
     from entry_gym.envs import make_env as env_of_config
 
     _, meta = read_oracle(path)
@@ -1399,8 +1408,8 @@ def check_oracle_env(path: str | Path, env_config) -> None:
         return  # a folder that predates the record: nothing to compare
     theirs, ours = make_env(str(spec)), env_of_config(env_config)
     same = _variant(theirs) == _variant(ours)
-    if same and is_v1(ours):
-        same = theirs.config.v1.model_dump() == ours.config.v1.model_dump()
+    if same and is_v1(ours):  # the predicted-miss entries are observation only (same J)
+        same = _v1_settings(theirs) == _v1_settings(ours)
     if not same:
         raise InputError(
             f"--oracle {str(path)!r}: solved on env {spec!r} ({_variant(theirs)}), not on this "

@@ -674,6 +674,20 @@ def test_evaluate_refuses_an_oracle_of_another_env(tmp_path, capsys):
     assert "solved on env 'EntryGuidance-v0' (gate), not on this --env (range" in err
 
 
+def test_v1_oracle_accepts_the_predicted_miss_env_and_refuses_another_preset():
+    """The predicted-miss entries are observation only (same physics, cases and J), so the
+    v1 oracle serves ``entry_guidance_range_v1_predicted``; a v1 preset that changes the
+    flight (the MSIS atmosphere) is still refused."""
+    from agents.oracle import check_oracle_env
+    from entry_gym.config import load_config
+
+    folder = ROOT / "agents" / "oracles" / "EntryGuidanceRange-v1_v1_test_200_50"
+    env_dir = ROOT / "configs" / "env"
+    check_oracle_env(folder, load_config(env_dir / "entry_guidance_range_v1_predicted.yaml", "env"))
+    with pytest.raises(InputError, match="not on this --env"):
+        check_oracle_env(folder, load_config(env_dir / "entry_guidance_range_v1_msis.yaml", "env"))
+
+
 @pytest.mark.parametrize("seed", ["-1"])
 def test_oracle_refuses_a_negative_seed(tmp_path, capsys, seed):
     rc = main(["oracle", "--env", "EntryGuidance-v0", "--cases", str(NOMINAL), "--seed", seed,
