@@ -299,7 +299,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def cmd_oracle(args: argparse.Namespace) -> int:
-    from agents.oracle import OracleSettings, check_starts, is_ranged, make_env, run_oracle
+    from agents.oracle import OracleSettings, check_starts, make_env, run_oracle
     from entry_gym.cli import check_out_dir, write_run_metadata
     from entry_gym.envs.dispersions import read_case_file
     from entry_gym.errors import InputError
@@ -325,9 +325,6 @@ def cmd_oracle(args: argparse.Namespace) -> int:
                         refine_sigma=args.refine_sigma,
                         on_target=args.on_target)  # fmt: skip
     env = make_env(args.env)  # a bad --env fails before any work
-    if st.on_target and not is_ranged(env):
-        raise InputError(f"--on-target: {args.env} judges no landing site (the range variants "
-                         "EntryGuidanceRange-v0 and -v1 do)")  # fmt: skip
     check_starts(st, env, cases)  # so do a bad policy spec and a --start-oracle of other cases
     out = Path(args.out)
     check_out_dir("--out", out)

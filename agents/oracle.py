@@ -626,6 +626,21 @@ def _with_knobs(fam, x: np.ndarray, d: np.ndarray, j_rev: int | None) -> np.ndar
     return np.clip(y, 0.0, 1.0)
 
 
+def _fd_jacobian(flown, fam, x, d, r, j_rev):
+    """Forward-difference Jacobian of the miss ``r`` over the knobs at offset ``d``
+    (:data:`ON_TARGET_STEP`); None when a probe flight has no finite miss."""
+    n_d = r.shape[0]
+    a = np.zeros((n_d, n_d))
+    for i in range(n_d):
+        e = np.zeros(2)
+        e[i] = ON_TARGET_STEP[i]
+        ri = flown(_with_knobs(fam, x, d + e, j_rev))
+        if ri is None:
+            return None
+        a[:, i] = (ri - r) / ON_TARGET_STEP[i]
+    return a
+
+
 def on_target_flight(fly, fam, x: np.ndarray, jac: dict) -> tuple[float, np.ndarray, int]:
     """Put candidate ``x`` on the target: returns (the lowest J flown, its point, episodes).
 
@@ -664,18 +679,8 @@ def on_target_flight(fly, fam, x: np.ndarray, jac: dict) -> tuple[float, np.ndar
         if r is None or not (ON_TARGET_TOL_M < float(np.linalg.norm(r)) <= ON_TARGET_REACH_M):
             break
         if a is None:  # finite differences at the present point
-            a = np.zeros((n_d, n_d))
-            for i in range(n_d):
-                e = np.zeros(2)
-                e[i] = ON_TARGET_STEP[i]
-                ri = flown(_with_knobs(fam, x, d + e, j_rev))
-                if ri is None:
-                    break
-                a[:, i] = (ri - r) / ON_TARGET_STEP[i]
-            else:
-                ri = r
-            if ri is None:
-                a = None
+            a = _fd_jacobian(flown, fam, x, d, r, j_rev)
+            if a is None:
                 break
         step = np.zeros(2)
         try:

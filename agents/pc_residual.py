@@ -22,7 +22,7 @@ import math
 import numpy as np
 
 from agents.pc_onboard import DeployPredictorCorrectorPolicy, parse_v1_settings
-from entry_gym.sim.constants import EARTH_EQUATORIAL_RADIUS_M
+from entry_gym.sim.constants import EARTH_EQUATORIAL_RADIUS_M, G0_MS2
 
 
 def shifted_target(frame: np.ndarray, down_m: float, cross_m: float) -> np.ndarray:
@@ -94,11 +94,10 @@ class CrosswindEstimator:
     @staticmethod
     def frame(position_m, velocity_ms):
         """(u, n, e, V) of the navigated air-relative velocity: along, up, right; V [m/s]."""
-        from entry_gym.sim.constants import EARTH_ROTATION_RADS
+        from entry_gym.sim.earth import velocity_relative_eci
 
         r = np.asarray(position_m, float)
-        v = np.asarray(velocity_ms, float)
-        vr = v - np.cross([0.0, 0.0, EARTH_ROTATION_RADS], r)
+        vr = velocity_relative_eci(r, velocity_ms)
         speed = float(np.linalg.norm(vr))
         u = vr / speed
         rh = r / np.linalg.norm(r)
@@ -110,7 +109,7 @@ class CrosswindEstimator:
         u, n, e, speed = self.frame(view.position_m, view.velocity_ms)
         f = np.asarray(view.specific_force_ms2, float)
         drag = -float(f @ u)
-        if drag < XW_MIN_DRAG_G * 9.80665:
+        if drag < XW_MIN_DRAG_G * G0_MS2:
             return
         sigma = view.bank_measured_rad
         cs = math.cos(sigma)

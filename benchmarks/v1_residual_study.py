@@ -65,7 +65,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 import time
 from pathlib import Path
 
@@ -498,14 +497,10 @@ def apply(args, sets: dict, rows: list[dict]) -> None:
 
 
 def main(argv=None) -> None:
-    """:func:`_main` with the package's one error path (one line, exit 2 input / 1 run)."""
-    from entry_gym.errors import EntryGymError
+    """:func:`_main` with the package's one error path (:func:`entry_gym.errors.run_script`)."""
+    from entry_gym.errors import run_script
 
-    try:
-        _main(argv)
-    except EntryGymError as err:
-        print(f"v1_residual_study: error: {err}", file=sys.stderr)
-        raise SystemExit(err.exit_code) from None
+    run_script("v1_residual_study", _main, argv)
 
 
 def _main(argv=None) -> None:

@@ -46,7 +46,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import sys
 import time
 from pathlib import Path
 
@@ -72,15 +71,11 @@ def split_value(text: str) -> float | str:
 
 
 def main(argv=None) -> None:
-    """:func:`_main` with the package's one error path: a bad input or a failed run is one
-    line on stderr and the exit code of its class (2 input, 1 run)."""
-    from entry_gym.errors import EntryGymError
+    """:func:`_main` with the package's one error path (:func:`entry_gym.errors.run_script`):
+    a bad input or a failed run is one line on stderr, exit 2 input / 1 run."""
+    from entry_gym.errors import run_script
 
-    try:
-        _main(argv)
-    except EntryGymError as err:
-        print(f"v1_wind_floor: error: {err}", file=sys.stderr)
-        raise SystemExit(err.exit_code) from None
+    run_script("v1_wind_floor", _main, argv)
 
 
 def _main(argv=None) -> None:

@@ -45,3 +45,16 @@ def excerpt(value: object, limit: int = 80) -> str:
     if len(text) <= limit:
         return text
     return text[: limit - 5] + "...'" if text[:1] in "'\"" else text[: limit - 3] + "..."
+
+
+def run_script(name: str, fn, argv=None) -> None:
+    """Run a script's ``fn(argv)`` through the package's one error path: an
+    :class:`EntryGymError` is one line ``NAME: error: ...`` on stderr and the exit code of its
+    class (2 input, 1 run)."""
+    import sys
+
+    try:
+        fn(argv)
+    except EntryGymError as err:
+        print(f"{name}: error: {err}", file=sys.stderr)
+        raise SystemExit(err.exit_code) from None
