@@ -488,6 +488,7 @@ class _SpeedFamily:
         self.speeds, self.n_rev = speeds, n_rev
         self.dim = speeds.shape[0] + n_rev
         self.n_knots = speeds.shape[0]
+        self.gate_knot = 0  # the knot at the gate speed: the on-target gate-altitude knob
 
     def decode(self, x):
         return decode(x, self.speeds, self.n_rev)
@@ -526,6 +527,7 @@ class _SequenceFamily:
         self.n_knots = n_knots
         self.n_rev = len(self.base.base_reversals())
         self.dim = n_knots + self.n_rev
+        self.gate_knot = n_knots - 1  # the last offset knot in time: the gate-altitude knob
 
     def decode(self, x):
         x = np.clip(np.asarray(x, dtype=float), 0.0, 1.0)
@@ -599,14 +601,15 @@ def _miss_of(info: dict, ranged: bool) -> float:
 ON_TARGET_TOL_M = 3.0
 #: Newton steps of the on-target solve per candidate (each one episode).
 ON_TARGET_ITERATIONS = 4
-#: [0, 1] finite-difference steps of the on-target Jacobian: the uniform magnitude offset
-#: (knots over speed: 0.9 deg; a policy flight's offsets: 0.1 deg) and the last reversal (1 %
-#: of the knot span's speed; a policy flight's: 0.2 s of its +-10 s shift).
-ON_TARGET_STEP = (0.005, 0.01)
+#: [0, 1] finite-difference steps of the on-target Jacobian, per knob: the uniform magnitude
+#: offset (knots over speed: 0.9 deg; a policy flight's offsets: 0.1 deg), the last reversal
+#: (1 % of the knot span's speed; a policy flight's: 0.2 s of its +-10 s shift) and, where J
+#: charges the gate altitude, the gate knot (as the offset).
+ON_TARGET_STEP = (0.005, 0.01, 0.005)
 #: [0, 1] the largest on-target Newton step of each knob.
 ON_TARGET_MAX_STEP = 0.1
-#: [m] a candidate farther off than this is scored as flown (the two knobs' linear model
-#: does not reach that far; CMA-ES first brings its candidates nearer).
+#: [m] a candidate farther off than this is scored as flown (the knobs' linear model does
+#: not reach that far; CMA-ES first brings its candidates nearer).
 ON_TARGET_REACH_M = 30e3
 
 
@@ -618,47 +621,84 @@ def miss_vector(info: dict) -> np.ndarray:
     return np.array([float(info["range_downrange_m"]), float(info["range_crossrange_m"])])
 
 
+@dataclass(frozen=True)
+class GateAltitude:
+    """The third on-target condition, where J also charges the gate altitude (the range
+    variant; v1 does not): the signed miss ``altitude - target_altitude_m`` [m] at the gate,
+    weighted by ``weight`` = (its J per metre) / (the landing term's J per metre), so the
+    solve's residual is in landing-equivalent metres and :data:`ON_TARGET_TOL_M` bounds J's
+    two cones alike."""
+
+    target_altitude_m: float
+    weight: float
+
+    def residual(self, info: dict) -> float:
+        h = info["gate"]["altitude_m"] if "gate" in info else info["altitude_m"]
+        return self.weight * (float(h) - self.target_altitude_m)
+
+
+def gate_altitude_of(env) -> GateAltitude | None:
+    """The gate-altitude condition of ``env``'s J (None where J does not charge it, or
+    without a landing term to weigh it against)."""
+    w = getattr(env, "weights", None)
+    if w is None or not is_ranged(env) or w.w_miss <= 0.0 or w.w_range <= 0.0:
+        return None
+    per_m = (w.w_miss / w.ref_miss_m) / (w.w_range / w.ref_range_m)
+    return GateAltitude(float(env.config.target_altitude_m), float(per_m))
+
+
+def _knobs(fam, x: np.ndarray, gate: GateAltitude | None) -> list[int]:
+    """The knobs the solve moves, as indices into :data:`ON_TARGET_STEP`: the uniform offset
+    (0), the last reversal flown (1; none without one) and, with ``gate``, the gate knot (2)."""
+    return [0] + ([1] if fam.last_reversal(x) is not None else []) + ([2] if gate else [])
+
+
 def _with_knobs(fam, x: np.ndarray, d: np.ndarray, j_rev: int | None) -> np.ndarray:
     y = np.array(x, dtype=float)
     y[: fam.n_knots] += d[0]
     if j_rev is not None:
         y[j_rev] += d[1]
+    y[fam.gate_knot] += d[2]
     return np.clip(y, 0.0, 1.0)
 
 
-def _fd_jacobian(flown, fam, x, d, r, j_rev):
-    """Forward-difference Jacobian of the miss ``r`` over the knobs at offset ``d``
-    (:data:`ON_TARGET_STEP`); None when a probe flight has no finite miss."""
-    n_d = r.shape[0]
-    a = np.zeros((n_d, n_d))
-    for i in range(n_d):
-        e = np.zeros(2)
+def _fd_jacobian(flown, fam, x, d, r, j_rev, knobs):
+    """Forward-difference Jacobian of the residual ``r`` over ``knobs`` at offset ``d``
+    (:data:`ON_TARGET_STEP`); None when a probe flight has no finite residual."""
+    a = np.zeros((r.shape[0], len(knobs)))
+    for col, i in enumerate(knobs):
+        e = np.zeros(3)
         e[i] = ON_TARGET_STEP[i]
         ri = flown(_with_knobs(fam, x, d + e, j_rev))
         if ri is None:
             return None
-        a[:, i] = (ri - r) / ON_TARGET_STEP[i]
+        a[:, col] = (ri - r) / ON_TARGET_STEP[i]
     return a
 
 
-def on_target_flight(fly, fam, x: np.ndarray, jac: dict) -> tuple[float, np.ndarray, int]:
+def on_target_flight(
+    fly, fam, x: np.ndarray, jac: dict, gate: GateAltitude | None = None
+) -> tuple[float, np.ndarray, int]:
     """Put candidate ``x`` on the target: returns (the lowest J flown, its point, episodes).
 
-    The knobs are a uniform offset of every magnitude knot (the downrange) and the last
-    reversal that is flown (the crossrange; none when the profile has no reversal, and then
-    only the downrange is solved); a Newton solve of the miss (:func:`miss_vector`) over
+    The knobs are a uniform offset of every magnitude knot (the downrange), the last reversal
+    that is flown (the crossrange; none when the profile has no reversal, and then the
+    crossrange is not solved) and, with ``gate`` (:func:`gate_altitude_of`: J charges the
+    gate altitude too, a third cone), the knot at the gate (the gate altitude); a Newton
+    solve of the residual (:func:`miss_vector`, and ``gate``'s weighted altitude miss) over
     them, its Jacobian by finite differences (:data:`ON_TARGET_STEP`) and Broyden's update
     after each step, kept in ``jac`` from candidate to candidate of a run (refreshed when a
-    full step does not halve the miss), steps clipped to :data:`ON_TARGET_MAX_STEP`; it stops
-    within :data:`ON_TARGET_TOL_M` or after :data:`ON_TARGET_ITERATIONS` steps, and does not
-    start beyond :data:`ON_TARGET_REACH_M`. A flight without a finite miss (a failed ending)
-    ends the solve. Every flown point is a candidate (the unprojected ``x`` too), so the
-    result is never worse than ``x`` and a case whose optimum lies off the target keeps it.
-    ``fly(x)`` returns the env's final ``info`` of ``fam.decode(x)``.
+    full step does not halve the residual), steps clipped to :data:`ON_TARGET_MAX_STEP`; it
+    stops within :data:`ON_TARGET_TOL_M` or after :data:`ON_TARGET_ITERATIONS` steps, and
+    does not start beyond :data:`ON_TARGET_REACH_M`. A flight without a finite residual (a
+    failed ending) ends the solve. Every flown point is a candidate (the unprojected ``x``
+    too), so the result is never worse than ``x`` and a case whose optimum lies off the
+    target keeps it. ``fly(x)`` returns the env's final ``info`` of ``fam.decode(x)``.
     """
     x = np.asarray(x, dtype=float)
     j_rev = fam.last_reversal(x)
-    n_d = 1 if j_rev is None else 2
+    knobs = _knobs(fam, x, gate)
+    n_d = len(knobs)
     best = [float("inf"), x]
     n = 0
 
@@ -668,36 +708,39 @@ def on_target_flight(fly, fam, x: np.ndarray, jac: dict) -> tuple[float, np.ndar
         n += 1
         if float(info["J"]) < best[0]:
             best[0], best[1] = float(info["J"]), xi
-        r = miss_vector(info)[:n_d]
+        m = miss_vector(info)
+        r = np.array([m[0]] + ([m[1]] if j_rev is not None else [])
+                     + ([gate.residual(info)] if gate else []))  # fmt: skip
         return r if bool(np.all(np.isfinite(r))) else None
 
     r = flown(x)
-    d = np.zeros(2)
+    d = np.zeros(3)
     a = jac.get("A")
     a = None if a is None or a.shape != (n_d, n_d) else a
     for _ in range(ON_TARGET_ITERATIONS):
         if r is None or not (ON_TARGET_TOL_M < float(np.linalg.norm(r)) <= ON_TARGET_REACH_M):
             break
         if a is None:  # finite differences at the present point
-            a = _fd_jacobian(flown, fam, x, d, r, j_rev)
+            a = _fd_jacobian(flown, fam, x, d, r, j_rev, knobs)
             if a is None:
                 break
-        step = np.zeros(2)
+        s_ = np.zeros(n_d)
         try:
-            step[:n_d] = np.linalg.lstsq(a, -r, rcond=None)[0]
+            s_[:] = np.linalg.lstsq(a, -r, rcond=None)[0]
         except np.linalg.LinAlgError:
             a = None
             break
-        clipped = bool(np.any(np.abs(step) > ON_TARGET_MAX_STEP))
-        step = np.clip(step, -ON_TARGET_MAX_STEP, ON_TARGET_MAX_STEP)
-        if not np.all(np.isfinite(step)) or not np.any(step):
+        clipped = bool(np.any(np.abs(s_) > ON_TARGET_MAX_STEP))
+        s_ = np.clip(s_, -ON_TARGET_MAX_STEP, ON_TARGET_MAX_STEP)
+        if not np.all(np.isfinite(s_)) or not np.any(s_):
             a = None
             break
+        step = np.zeros(3)
+        step[knobs] = s_
         r1 = flown(_with_knobs(fam, x, d + step, j_rev))
         if r1 is None:
             a = None  # a failed flight: the Jacobian is not handed on
             break
-        s_ = step[:n_d]
         a = a + np.outer(r1 - r - a @ s_, s_) / float(s_ @ s_)  # Broyden
         if not clipped and float(np.linalg.norm(r1)) > 0.5 * float(np.linalg.norm(r)):
             a = None  # a poor full step: a fresh Jacobian next
@@ -895,6 +938,7 @@ def solve_case(env, case: dict, settings: OracleSettings, case_index: int = 0) -
     _, info0 = env.reset(options={"case": case})
     v_gate = float(env.config.gate_speed_ms)
     v_top = float(info0["speed_ms"])
+    gate = gate_altitude_of(env)  # the range variant's third cone (None on v1)
     evals = 0
 
     def run(fam, x0, sigma0, budget, seed, objective="J", popsize=None, mask=None):
@@ -910,7 +954,7 @@ def solve_case(env, case: dict, settings: OracleSettings, case_index: int = 0) -
 
         def f(x):
             if project:  # the lowest J on the way to the target, and its point
-                v, x_flown, _ = on_target_flight(fly, fam, x, jac)
+                v, x_flown, _ = on_target_flight(fly, fam, x, jac, gate)
                 out = (v, x_flown)
             else:
                 info = fly(x)
@@ -1268,8 +1312,9 @@ def check_starts(settings: OracleSettings, env, cases: list[dict]) -> None:
 
 #: Version of the search and of its evidence columns, kept in the folder's meta: 2 counts
 #: convergence over independent restarts only and grows IPOP over the random restarts only
-#: (a folder without the key is version 1). ``--resume`` refuses a folder of another version.
-ALGORITHM_VERSION = 2
+#: (a folder without the key is version 1); 3 also solves the gate altitude on target where J
+#: charges it (the range variant). ``--resume`` refuses a folder of another version.
+ALGORITHM_VERSION = 3
 
 
 def oracle_sha256(path: str | Path) -> str:

@@ -641,7 +641,7 @@ def test_resume_refuses_another_algorithm_version_or_start_oracle_content(tmp_pa
     old = tmp_path / "old"
     assert main([*base, "--out", str(old), "--resume", "--n-cases", "1"]) == 0
     data = json.loads((old / "oracle.json").read_text())
-    assert data["meta"]["algorithm_version"] == 2
+    assert data["meta"]["algorithm_version"] == 3
     del data["meta"]["algorithm_version"]
     (old / "oracle.json").write_text(json.dumps(data))
     capsys.readouterr()
@@ -870,11 +870,56 @@ def test_on_target_flight_survives_failed_flights_and_parked_reversals():
     assert abs(no_rev(x)["range_downrange_m"]) <= ON_TARGET_TOL_M and n <= 4
 
 
+def test_on_target_flight_solves_the_gate_altitude_where_j_charges_it():
+    """Where J charges the gate altitude too (the range variant), the solve moves a third
+    knob, the gate knot (the lowest-speed knot of the speed family, the last offset knot in
+    time of a policy flight's), and nulls the weighted residual (landing, and the altitude
+    miss x its J weight per metre against the landing term's) within ON_TARGET_TOL_M;
+    ``gate_altitude_of`` gives that weight from the env's J (5 in the range variant: 1 per km
+    against 1 per 5 km) and None on v1 and the gate env, whose J has no such pair of cones."""
+    from agents.oracle import (
+        ON_TARGET_TOL_M,
+        GateAltitude,
+        _SequenceFamily,
+        _SpeedFamily,
+        gate_altitude_of,
+        on_target_flight,
+    )
+
+    fam = _SpeedFamily(np.linspace(1000.0, 7000.0, 4), 2)
+    assert fam.gate_knot == 0
+    assert _SequenceFamily(SequenceProfile((10.0, -10.0, 10.0), 1.0), 5).gate_knot == 4
+    lin = _linear_miss_fly([])
+    gate = GateAltitude(26e3, 5.0)
+
+    def fly(x):
+        info = lin(x)
+        x = np.asarray(x, dtype=float)
+        h = 26e3 + 8e3 * (x[0] - 0.35) + 2e3 * (float(x[:4].mean()) - 0.4)
+        info["gate"] = {"altitude_m": h}
+        info["J"] += abs(h - 26e3) / 1e3
+        return info
+
+    x0 = np.array([0.45, 0.45, 0.5, 0.55, 0.9, 0.4])
+    j, x, n = on_target_flight(fly, fam, x0, {}, gate)
+    landed = fly(x)
+    r = [landed["range_downrange_m"], landed["range_crossrange_m"], gate.residual(landed)]
+    assert np.linalg.norm(r) <= ON_TARGET_TOL_M and j == landed["J"] < fly(x0)["J"]
+    assert abs(landed["gate"]["altitude_m"] - 26e3) < ON_TARGET_TOL_M / 5.0
+    # the two-knob solve leaves the gate altitude where the candidate's shape puts it
+    j2, x2, _ = on_target_flight(fly, fam, x0, {})
+    assert abs(fly(x2)["gate"]["altitude_m"] - 26e3) > 100.0 and j < j2
+    assert gate_altitude_of(make_env("EntryGuidanceRange-v0")) == GateAltitude(26e3, 5.0)
+    assert gate_altitude_of(make_env("EntryGuidance-v0")) is None
+    assert gate_altitude_of(make_env("EntryGuidanceRange-v1")) is None
+
+
 def test_on_target_search_lands_on_the_target_in_the_env():
-    """On the range variant's nominal case a 60-candidate on-target search lands within 1 km
-    and below the J of the plain search of the same budget (whose best lands kilometres off,
-    on J's cone); its J is the env's J of the stored profile, replayed; ``evaluations``
-    counts every episode the search flew (all but the final replay)."""
+    """On the range variant's nominal case a 60-candidate on-target search lands within 2 km,
+    nearer the gate altitude and below the J of the plain search of the same budget (whose
+    best lands kilometres off, on J's cones); its J is the env's J of the stored profile,
+    replayed; ``evaluations`` counts every episode the search flew (all but the final
+    replay)."""
     import agents.oracle as oracle_module
 
     env = make_env("EntryGuidanceRange-v0")
@@ -897,7 +942,8 @@ def test_on_target_search_lands_on_the_target_in_the_env():
         assert rows[on]["evaluations"] == flights[on] - 1
     assert rows[True]["evaluations"] > rows[False]["evaluations"]
     row = rows[True]
-    assert row["range_miss_m"] < 1e3 < 5e3 < rows[False]["range_miss_m"]
+    assert row["range_miss_m"] < 2e3 < 5e3 < rows[False]["range_miss_m"]
+    assert row["abs_altitude_miss_m"] < 0.5 * rows[False]["abs_altitude_miss_m"]  # the gate too
     assert row["J"] < rows[False]["J"]
     assert row["J_coarse"] == row["J"]  # the search's J is its returned point's, replayed
     info = fly_profile(make_env("EntryGuidanceRange-v0"), nominal_case(), _profile_of(row))
