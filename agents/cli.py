@@ -744,10 +744,11 @@ def add_subcommands(sub) -> None:
     op.add_argument("--on-target", action="store_true",
                     help="range variants: put every candidate on the target first (a Newton "
                     "solve of its downrange and crossrange miss over a uniform magnitude "
-                    "offset and its last reversal) and score it by the lowest J flown on the "
-                    "way: CMA-ES then searches the smooth on-target surface rather than the "
-                    "cone of J's landing term; the caps count candidates (1-13 episodes "
-                    "each)")  # fmt: skip
+                    "offset and its last reversal; in the range variant also of its gate "
+                    "altitude miss, over the knot at the gate) and score it by the lowest J "
+                    "flown on the way: CMA-ES then searches the smooth on-target surface "
+                    "rather than the cones of J's miss terms; the caps count candidates "
+                    "(1-17 episodes each)")  # fmt: skip
     op.add_argument("--seed", type=int, default=0, help="seed of the search")
     op.add_argument("--workers", type=int, default=1, help="processes (one case each)")
     op.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -135,7 +135,7 @@ class OracleSettings:
     solve of its downrange and crossrange miss over a uniform offset of its magnitudes and
     its last reversal) and scored by the lowest J flown on the way, so CMA-ES searches the
     smooth on-target surface instead of crawling along the cone of J's landing term (the
-    caps then count candidates, each 1 to ``1 + 3 * ON_TARGET_ITERATIONS`` episodes, a
+    caps then count candidates, each 1 to ``1 + 4 * ON_TARGET_ITERATIONS`` episodes, a
     restart's start J is its start point's after that solve, and ``candidate_evals`` 0 costs up to
     as many episodes);
     ``reversal_evals``: [episodes] of a first stage per
