@@ -32,8 +32,9 @@ checked, not proven: the linearity (a replay with the innovation reversed should
 deploy point by -delta; printed), and that another guidance's delta is the same (delta is
 taken along this policy's flights: run ``--policy fixed:45`` to compare). The floor leaves
 out the navigation error and every other error source (they would only add), and guidance
-ends where the env ends it (the post-guidance bank is the env's; a guidance that ended much
-steeper would spend less time in the low winds).
+ends where the env ends it (the post-guidance bank is the env's; whether a guidance that
+ended lower would see a smaller floor: the last table, |delta| by quartile of the
+guidance-termination altitude).
 
 Printed: |delta| mean / p50 / p95, the policy's deploy miss mean / p95, and the ratio
 p95(|delta|) / p95(policy miss) with a paired-bootstrap interval
@@ -138,6 +139,27 @@ def _main(argv=None) -> None:
           f"{p95['interval'][1]:.3f}] ({c} % paired bootstrap)")  # fmt: skip
     print(f"mean(|delta|) / mean(miss) = {mean['ratio']:.3f} [{mean['interval'][0]:.3f}, "
           f"{mean['interval'][1]:.3f}]")  # fmt: skip
+    print_by_termination_altitude(rows)
+
+
+def print_by_termination_altitude(rows: list[dict]) -> None:
+    """Does the floor fall where guidance ends lower (a steeper end, less time in the low
+    winds)? Spearman's rho of |delta| against the guidance-termination altitude, and |delta|
+    by quartile of that altitude."""
+    from scipy.stats import spearmanr
+
+    delta = np.array([r["delta_m"] for r in rows]) / 1e3
+    h = np.array([r["termination_altitude_m"] for r in rows]) / 1e3
+    rho = spearmanr(delta, h)
+    print(f"|delta| against the guidance-termination altitude: Spearman rho "
+          f"{rho.statistic:+.3f} (p {rho.pvalue:.2f})")  # fmt: skip
+    print("| termination altitude [km] | cases | \\|delta\\| mean [km] | p95 [km] |")
+    print("|---|---|---|---|")
+    edges = np.quantile(h, [0.0, 0.25, 0.5, 0.75, 1.0])
+    for i, (lo, hi) in enumerate(zip(edges[:-1], edges[1:], strict=True)):
+        sel = (h >= lo) & ((h < hi) if i < 3 else (h <= hi))
+        print(f"| {lo:.1f}-{hi:.1f} | {int(sel.sum())} | {delta[sel].mean():.3f} | "
+              f"{np.quantile(delta[sel], 0.95):.3f} |")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -77,3 +77,24 @@ def test_the_floor_is_the_low_wind_effect_and_nearly_linear():
     assert row["split_m"] <= row["termination_altitude_m"] - 500.0 < row["split_m"] + 2000.0
     assert 50.0 < row["delta_m"] < 10000.0
     assert row["asymmetry_m"] < 0.25 * row["delta_m"]
+
+
+def test_the_benchmark_splits_the_floor_by_termination_altitude(capsys):
+    """``benchmarks/v1_wind_floor.py`` prints Spearman's rho of |delta| against the
+    guidance-termination altitude and |delta| by quartile of it: on rows where |delta| grows
+    with that altitude, rho is +1 and the quartile means rise."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "v1_wind_floor.py"
+    spec = importlib.util.spec_from_file_location("v1_wind_floor", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    rows = [{"delta_m": 500.0 + 10.0 * i, "termination_altitude_m": 24e3 + 50.0 * i}
+            for i in range(40)]  # fmt: skip
+    bench.print_by_termination_altitude(rows)
+    out = capsys.readouterr().out
+    assert "Spearman rho +1.000" in out
+    means = [float(line.split("|")[3]) for line in out.splitlines()
+             if line.startswith("| 2")]  # fmt: skip
+    assert len(means) == 4 and means == sorted(means) and means[0] < means[-1]
