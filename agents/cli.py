@@ -322,7 +322,7 @@ def cmd_oracle(args: argparse.Namespace) -> int:
                         start_oracle=None if args.start_oracle is None else str(args.start_oracle),
                         sequence_knots=args.sequence_knots, tolfun=args.tolfun,
                         candidate_evals=args.candidate_evals,
-                        refine_sigma=args.refine_sigma,
+                        refine_sigma=args.refine_sigma, refine_levels=args.refine_levels,
                         on_target=args.on_target)  # fmt: skip
     env = make_env(args.env)  # a bad --env fails before any work
     check_starts(st, env, cases)  # so do a bad policy spec and a --start-oracle of other cases
@@ -728,6 +728,14 @@ def add_subcommands(sub) -> None:
         type=int,
         default=200,
         help="episodes (cap) of the finer-knot (2 knots - 1) convergence run",
+    )
+    op.add_argument(
+        "--refine-levels",
+        type=int,
+        default=1,
+        help="finer-knot runs in a row, each halving every knot interval of the best so far "
+        "(6 -> 11 -> 21 knots) and warm-started from it; the convergence evidence is the "
+        "last one's gain (does the finest family still lower J by 0.5 %%?)",
     )
     op.add_argument("--refine-sigma", type=float, default=None,
                     help="initial step on [0, 1] of the finer-knot run from the best profile "

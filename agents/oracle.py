@@ -15,14 +15,17 @@ by ``cma``): one restart per start kind of ``start`` (random points, the nominal
 oracle, another oracle folder's profile of the case, or a policy's flight of the case), each
 with its own seed, then one run with ``refine_knots`` more knots warm-started from the best
 profile (the default, n - 1 more, halves every interval, so the finer family holds the coarse
-optimum and starts from it). A policy start keeps the flight as its command per guidance
-cycle (:class:`SequenceProfile`): replayed, it is the flight bit for bit, so the policy's J is
-a candidate; its search moves magnitude offsets over time and the reversal times. (Fitting the
+optimum and starts from it), and with ``refine_levels`` > 1 more such runs, each halving the
+intervals of the best so far (6 -> 11 -> 21 knots). A policy start keeps the flight as its
+command per guidance cycle (:class:`SequenceProfile`): replayed, it is the flight bit for
+bit, so the policy's J is a candidate; its search moves magnitude offsets over time and the
+reversal times. (Fitting the
 flight to the knots over speed instead, the earlier ``start="pc"``, gave starts 2.8-5 times the
 policy's J: ``benchmarks/oracle_policy_fit.py``.)
 Convergence evidence kept per case (:func:`evidence`): ``restarts_agree``, how many
 *independent* restarts end within 0.5 % of the best restart's J, and ``refine_gain`` (how much
-the finer profile lowered J, relative); ``converged`` when at least two independent restarts
+the finest profile lowered J against the level before it, relative; every level's in
+``refine_gains``); ``converged`` when at least two independent restarts
 agree and the gain is below 0.5 %. Independent: a restart in the knots-over-speed family from a
 start that knows nothing of this case's solution: every ``random`` restart (each its own random
 point) and at most one restart from each fixed start (``nominal``, ``profile``). A restart from
@@ -68,7 +71,7 @@ CSV_KEYS = (
     "n_knots", "knot_speeds_ms", "knot_bank_deg", "reversal_speeds_ms", "J_restarts",
     "profile_kind", "start_kinds", "J_starts", "J_policies", "best_start",
     "restart_spread", "restarts_agree", "agree_gap", "J_coarse", "J_refined", "refine_gain",
-    "converged",
+    "refine_gains", "converged",
     "reach_miss_m", "evaluations", "wall_s",
 )  # fmt: skip
 #: Extra columns of an ``EntryGuidanceRange-v1`` oracle (its J terms, the deploy point, the
@@ -94,6 +97,7 @@ NOMINAL_INDEX = 1_000_000  # the nominal case's seed stream (no case of a set ha
 #: The command-line flag of each setting (error messages name it).
 FLAGS = {"n_knots": "--knots", "n_reversals": "--reversals", "restarts": "--restarts",
          "max_evals": "--max-evals", "refine_evals": "--refine-evals",
+         "refine_levels": "--refine-levels",
          "reversal_evals": "--reversal-evals", "polish_evals": "--polish-evals",
          "start": "--start", "start_sigma": "--start-sigma", "polish_sigma": "--polish-sigma",
          "sigma0": "sigma0", "popsize_growth": "--popsize-growth",
@@ -128,6 +132,8 @@ class OracleSettings:
     when its recent best J vary by less; the default, 1e-9, leaves the budget to end it);
     ``candidate_evals``: [episodes] the cap of a restart from a known point (``oracle``, a
     policy's flight: a candidate, no evidence; None: ``max_evals``; 0: the start point alone);
+    ``refine_levels``: finer-knot runs in a row, each halving the knot intervals of the best
+    so far (the evidence is the last one's gain);
     ``refine_sigma``: the initial step of the finer-knot run on [0, 1] (None: ``polish_sigma``
     with polish runs, else half of ``sigma0``); ``on_target``: in the range variants, every
     candidate of a J search over all coordinates (not the reversal-only stage, not the miss
@@ -153,6 +159,7 @@ class OracleSettings:
     max_evals: int = 400
     refine_knots: int = 5
     refine_evals: int = 200
+    refine_levels: int = 1
     sigma0: float = 0.25
     seed: int = 0
     reach_threshold_m: float = 10e3
@@ -174,7 +181,7 @@ class OracleSettings:
     def __post_init__(self) -> None:
         for key, lo in (("n_knots", 2), ("n_reversals", 0), ("restarts", 1), ("max_evals", 10),
                         ("refine_knots", 0), ("refine_evals", 0), ("reach_evals", 0),
-                        ("reversal_evals", 0), ("polish_evals", 0),
+                        ("reversal_evals", 0), ("polish_evals", 0), ("refine_levels", 1),
                         ("sequence_knots", 2)):  # fmt: skip
             v = getattr(self, key)
             if not isinstance(v, int) or isinstance(v, bool) or v < lo:
@@ -1016,15 +1023,19 @@ def solve_case(env, case: dict, settings: OracleSettings, case_index: int = 0) -
     fam, x_best, j_coarse = top["fam"], top["x"], top["J"]
     best, j_best = fam.decode(x_best), j_coarse
     j_refined = None
-    if s.refine_knots > 0 and s.refine_evals > 0:  # every knot interval halved
-        fam2 = fam.finer(s.refine_knots if fam is speed_fam else fam.n_knots - 1)
+    gains: list[float] = []  # per refinement level: how much the finer knots lowered J
+    if s.refine_knots > 0 and s.refine_evals > 0:  # every knot interval halved, level by level
         sig2 = s.polish_sigma if s.polish_evals > 0 else 0.5 * s.sigma0
         if s.refine_sigma is not None:
             sig2 = s.refine_sigma
-        x2, j_refined, _ = run(fam2, fam2.encode(best), sig2, s.refine_evals,
-                               s.seed + 7 + case_index)  # fmt: skip
-        if j_refined < j_best:
-            fam, best, j_best = fam2, fam2.decode(x2), j_refined
+        for level in range(s.refine_levels):
+            first = level == 0 and fam is speed_fam
+            fam2 = fam.finer(s.refine_knots if first else fam.n_knots - 1)
+            x2, j_refined, _ = run(fam2, fam2.encode(best), sig2, s.refine_evals,
+                                   s.seed + 7 + case_index + 100 * level)  # fmt: skip
+            gains.append((j_best - j_refined) / j_best)
+            if j_refined <= j_best:  # a tie keeps the finer family (it holds the same profile)
+                fam, best, j_best = fam2, fam2.decode(x2), j_refined
     info = fly_profile(env, case, best)  # the oracle's J is the env's J of the replayed profile
     miss = _miss_of(info, ranged)
     reach = None
@@ -1032,7 +1043,7 @@ def solve_case(env, case: dict, settings: OracleSettings, case_index: int = 0) -
         xr, _, _ = run(fam, fam.encode(best), s.sigma0, s.reach_evals, s.seed + 11 + case_index,
                        objective="miss")  # fmt: skip
         reach = min(miss, _miss_of(fly_profile(env, case, fam.decode(xr)), ranged))
-    gain = (j_coarse - j_refined) / j_coarse if j_refined is not None else None
+    gain = gains[-1] if gains else None  # the last level's: is the finest family converged?
     ev = evidence(j_restarts, [e["start"] for e in results], gain)
     seq = isinstance(best, SequenceProfile)
     prof_cols = ({"knot_speeds_ms": [], "knot_bank_deg": [], "reversal_speeds_ms": []}
@@ -1055,6 +1066,7 @@ def solve_case(env, case: dict, settings: OracleSettings, case_index: int = 0) -
         "J_coarse": j_coarse,
         "J_refined": j_refined,
         "refine_gain": gain,
+        "refine_gains": gains,
         # converged: at least two independent restarts found the best J within 0.5 % and the
         # finer knots lower it by less than 0.5 % (evidence)
         "converged": ev["converged"],

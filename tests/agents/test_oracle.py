@@ -870,6 +870,25 @@ def test_on_target_flight_survives_failed_flights_and_parked_reversals():
     assert abs(no_rev(x)["range_downrange_m"]) <= ON_TARGET_TOL_M and n <= 4
 
 
+def test_refine_levels_halve_the_knots_again_and_the_evidence_is_the_last_level():
+    """``refine_levels=2``: the finer-knot run is followed by one more, halving every interval
+    of the best so far (4 -> 7 -> 13 knots); each level's gain is kept, ``refine_gain`` is
+    the last one (the evidence: does the finest family still lower J?), J never rises
+    from level to level, and the stored profile replays to the stored J."""
+    env = make_env("EntryGuidance-v0")
+    st = replace(TINY, max_evals=30, refine_knots=3, refine_evals=30, refine_levels=2)
+    row = solve_case(env, nominal_case(), st)
+    assert row["n_knots"] == 13 and len(row["refine_gains"]) == 2
+    assert row["refine_gain"] == row["refine_gains"][-1]
+    assert all(g >= 0.0 for g in row["refine_gains"])  # each level starts at the best so far
+    assert row["J"] <= row["J_coarse"] * (1.0 - row["refine_gains"][0]) + 1e-12
+    assert fly_profile(env, nominal_case(), _profile_of(row))["J"] == row["J"]
+    one = solve_case(env, nominal_case(), replace(st, refine_levels=1))
+    assert one["n_knots"] == 7 and one["refine_gains"] == [one["refine_gain"]]
+    with pytest.raises(InputError, match="--refine-levels 0 must be an integer >= 1"):
+        replace(st, refine_levels=0)
+
+
 def test_on_target_flight_solves_the_gate_altitude_where_j_charges_it():
     """Where J charges the gate altitude too (the range variant), the solve moves a third
     knob, the gate knot (the lowest-speed knot of the speed family, the last offset knot in
