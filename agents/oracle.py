@@ -616,7 +616,9 @@ ON_TARGET_STEP = (0.005, 0.01, 0.005)
 #: [0, 1] the largest on-target Newton step of each knob.
 ON_TARGET_MAX_STEP = 0.1
 #: [m] a candidate farther off than this is scored as flown (the knobs' linear model does
-#: not reach that far; CMA-ES first brings its candidates nearer).
+#: not reach that far; CMA-ES first brings its candidates nearer). Compared with the norm of
+#: the whole residual: with the gate altitude (weighted 5 in the range variant) that is 30 km
+#: of landing miss, or 6 km of gate-altitude miss.
 ON_TARGET_REACH_M = 30e3
 
 
@@ -1028,12 +1030,14 @@ def solve_case(env, case: dict, settings: OracleSettings, case_index: int = 0) -
         sig2 = s.polish_sigma if s.polish_evals > 0 else 0.5 * s.sigma0
         if s.refine_sigma is not None:
             sig2 = s.refine_sigma
+        level_fam = fam  # each level halves the previous level's family, kept or not
         for level in range(s.refine_levels):
             first = level == 0 and fam is speed_fam
-            fam2 = fam.finer(s.refine_knots if first else fam.n_knots - 1)
+            fam2 = level_fam.finer(s.refine_knots if first else level_fam.n_knots - 1)
             x2, j_refined, _ = run(fam2, fam2.encode(best), sig2, s.refine_evals,
                                    s.seed + 7 + case_index + 100 * level)  # fmt: skip
             gains.append((j_best - j_refined) / j_best)
+            level_fam = fam2
             if j_refined <= j_best:  # a tie keeps the finer family (it holds the same profile)
                 fam, best, j_best = fam2, fam2.decode(x2), j_refined
     info = fly_profile(env, case, best)  # the oracle's J is the env's J of the replayed profile

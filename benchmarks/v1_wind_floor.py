@@ -158,6 +158,8 @@ def print_by_termination_altitude(rows: list[dict]) -> None:
     edges = np.quantile(h, [0.0, 0.25, 0.5, 0.75, 1.0])
     for i, (lo, hi) in enumerate(zip(edges[:-1], edges[1:], strict=True)):
         sel = (h >= lo) & ((h < hi) if i < 3 else (h <= hi))
+        if not sel.any():  # few cases or tied altitudes: an empty quarter
+            continue
         print(f"| {lo:.1f}-{hi:.1f} | {int(sel.sum())} | {delta[sel].mean():.3f} | "
               f"{np.quantile(delta[sel], 0.95):.3f} |")  # fmt: skip
 

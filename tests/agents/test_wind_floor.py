@@ -98,3 +98,20 @@ def test_the_benchmark_splits_the_floor_by_termination_altitude(capsys):
     means = [float(line.split("|")[3]) for line in out.splitlines()
              if line.startswith("| 2")]  # fmt: skip
     assert len(means) == 4 and means == sorted(means) and means[0] < means[-1]
+
+
+def test_the_termination_split_survives_fewer_cases_than_quarters(capsys):
+    """Two or three cases (``--n-cases`` allows 2) leave a quarter empty: it is skipped,
+    not an IndexError after the run."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "v1_wind_floor.py"
+    spec = importlib.util.spec_from_file_location("v1_wind_floor", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    rows = [{"delta_m": 500.0 + 10.0 * i, "termination_altitude_m": 24e3 + 50.0 * i}
+            for i in range(3)]  # fmt: skip
+    bench.print_by_termination_altitude(rows)
+    body = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| 2")]
+    assert 1 <= len(body) < 4
