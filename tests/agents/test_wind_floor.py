@@ -83,16 +83,11 @@ def test_the_benchmark_splits_the_floor_by_termination_altitude(capsys):
     """``benchmarks/v1_wind_floor.py`` prints Spearman's rho of |delta| against the
     guidance-termination altitude and |delta| by quartile of it: on rows where |delta| grows
     with that altitude, rho is +1 and the quartile means rise."""
-    import importlib.util
-    from pathlib import Path
+    from benchmarks.v1_wind_floor import print_by_termination_altitude
 
-    path = Path(__file__).resolve().parents[2] / "benchmarks" / "v1_wind_floor.py"
-    spec = importlib.util.spec_from_file_location("v1_wind_floor", path)
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
     rows = [{"delta_m": 500.0 + 10.0 * i, "termination_altitude_m": 24e3 + 50.0 * i}
             for i in range(40)]  # fmt: skip
-    bench.print_by_termination_altitude(rows)
+    print_by_termination_altitude(rows)
     out = capsys.readouterr().out
     assert "Spearman rho +1.000" in out
     means = [float(line.split("|")[3]) for line in out.splitlines()
@@ -103,15 +98,10 @@ def test_the_benchmark_splits_the_floor_by_termination_altitude(capsys):
 def test_the_termination_split_survives_fewer_cases_than_quarters(capsys):
     """Two or three cases (``--n-cases`` allows 2) leave a quarter empty: it is skipped,
     not an IndexError after the run."""
-    import importlib.util
-    from pathlib import Path
+    from benchmarks.v1_wind_floor import print_by_termination_altitude
 
-    path = Path(__file__).resolve().parents[2] / "benchmarks" / "v1_wind_floor.py"
-    spec = importlib.util.spec_from_file_location("v1_wind_floor", path)
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
     rows = [{"delta_m": 500.0 + 10.0 * i, "termination_altitude_m": 24e3 + 50.0 * i}
             for i in range(3)]  # fmt: skip
-    bench.print_by_termination_altitude(rows)
+    print_by_termination_altitude(rows)
     body = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| 2")]
     assert 1 <= len(body) < 4
