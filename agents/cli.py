@@ -323,7 +323,8 @@ def cmd_oracle(args: argparse.Namespace) -> int:
                         sequence_knots=args.sequence_knots, tolfun=args.tolfun,
                         candidate_evals=args.candidate_evals,
                         refine_sigma=args.refine_sigma, refine_levels=args.refine_levels,
-                        on_target=args.on_target)  # fmt: skip
+                        on_target=args.on_target,
+                        refine_restarts=args.refine_restarts)  # fmt: skip
     env = make_env(args.env)  # a bad --env fails before any work
     check_starts(st, env, cases)  # so do a bad policy spec and a --start-oracle of other cases
     out = Path(args.out)
@@ -737,6 +738,11 @@ def add_subcommands(sub) -> None:
         "(6 -> 11 -> 21 knots) and warm-started from it; the convergence evidence is the "
         "last one's gain (does the finest family still lower J by 0.5 %%?)",
     )
+    op.add_argument("--refine-restarts", action="store_true",
+                    help="carry every independent restart through the finer-knot levels "
+                    "before the restarts are compared, so that agreement is judged in the "
+                    "finest family (where a candidate from --start oracle already is); costs "
+                    "--refine-levels x --refine-evals more candidates per independent restart")  # fmt: skip
     op.add_argument("--refine-sigma", type=float, default=None,
                     help="initial step on [0, 1] of the finer-knot run from the best profile "
                     "(default: --polish-sigma with polish runs, else 0.125); a small step "

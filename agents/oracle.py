@@ -69,7 +69,7 @@ CSV_KEYS = (
     "case_index", "J", *TERM_KEYS, "outcome", "abs_altitude_miss_m", "range_miss_m",
     "range_downrange_m", "range_crossrange_m", "peak_heat_flux_indicator", "peak_drag_load_g",
     "n_knots", "knot_speeds_ms", "knot_bank_deg", "reversal_speeds_ms", "J_restarts",
-    "profile_kind", "start_kinds", "J_starts", "J_policies", "best_start",
+    "J_restarts_coarse", "profile_kind", "start_kinds", "J_starts", "J_policies", "best_start",
     "restart_spread", "restarts_agree", "agree_gap", "J_coarse", "J_refined", "refine_gain",
     "refine_gains", "converged",
     "reach_miss_m", "evaluations", "wall_s",
@@ -103,7 +103,8 @@ FLAGS = {"n_knots": "--knots", "n_reversals": "--reversals", "restarts": "--rest
          "sigma0": "sigma0", "popsize_growth": "--popsize-growth",
          "sequence_knots": "--sequence-knots", "start_oracle": "--start-oracle",
          "tolfun": "--tolfun", "candidate_evals": "--candidate-evals",
-         "refine_sigma": "--refine-sigma", "on_target": "--on-target"}  # fmt: skip
+         "refine_sigma": "--refine-sigma", "on_target": "--on-target",
+         "refine_restarts": "--refine-restarts"}  # fmt: skip
 
 
 def start_list(start: str) -> list[str]:
@@ -134,6 +135,11 @@ class OracleSettings:
     policy's flight: a candidate, no evidence; None: ``max_evals``; 0: the start point alone);
     ``refine_levels``: finer-knot runs in a row, each halving the knot intervals of the best
     so far (the evidence is the last one's gain);
+    ``refine_restarts``: every independent restart is carried through the finer-knot
+    levels before the restarts are compared (agreement judged in the finest family, where a
+    candidate from an earlier oracle already is; ``J_restarts`` then holds the refined J and
+    ``J_restarts_coarse`` the J before the levels; the evidence gain is the best restart's
+    last level; a candidate that stays best is refined by one level only);
     ``refine_sigma``: the initial step of the finer-knot run on [0, 1] (None: ``polish_sigma``
     with polish runs, else half of ``sigma0``); ``on_target``: in the range variants, every
     candidate of a J search over all coordinates (not the reversal-only stage, not the miss
@@ -177,6 +183,7 @@ class OracleSettings:
     candidate_evals: int | None = None
     refine_sigma: float | None = None
     on_target: bool = False
+    refine_restarts: bool = False
 
     def __post_init__(self) -> None:
         for key, lo in (("n_knots", 2), ("n_reversals", 0), ("restarts", 1), ("max_evals", 10),
@@ -219,8 +226,9 @@ class OracleSettings:
                 raise InputError(f"{FLAGS.get(key, key)} {getattr(self, key)!r} must be a number")
         if not (isinstance(self.tolfun, int | float) and 0.0 < self.tolfun < math.inf):
             raise InputError(f"--tolfun {self.tolfun!r} must be a finite number > 0 [J]")
-        if not isinstance(self.on_target, bool):
-            raise InputError(f"--on-target {self.on_target!r} must be true or false")
+        for key in ("on_target", "refine_restarts"):
+            if not isinstance(getattr(self, key), bool):
+                raise InputError(f"{FLAGS[key]} {getattr(self, key)!r} must be true or false")
         if not (1.0 <= self.popsize_growth <= 4.0):
             raise InputError(f"--popsize-growth {self.popsize_growth!r} must be in [1, 4]")
 
@@ -937,7 +945,8 @@ def solve_case(env, case: dict, settings: OracleSettings, case_index: int = 0) -
     knots-over-speed family, or a policy flight's :class:`SequenceProfile`), each a CMA-ES run
     whose start point counts as a candidate (a warm start never loses), optionally preceded
     by the reversal-only stage (speed family) and followed by the small-step polish run; then
-    the finer-knot run (every knot interval halved) warm-started from the best; the profile
+    the finer-knot run (every knot interval halved) warm-started from the best (with
+    ``refine_restarts``, from every independent restart before they are compared); the profile
     kept is the best found, replayed.
     """
     t0 = time.perf_counter()
@@ -1020,26 +1029,47 @@ def solve_case(env, case: dict, settings: OracleSettings, case_index: int = 0) -
             x, fx, _ = run(fam, x, s.polish_sigma, s.polish_evals, seed + 250)
         results.append({"start": kind, "fam": fam, "x": x, "J": fx, "J_start": j_start,
                         "J_policy": j_policy})  # fmt: skip
+    refining = s.refine_knots > 0 and s.refine_evals > 0
+    sig2 = s.polish_sigma if s.polish_evals > 0 else 0.5 * s.sigma0
+    if s.refine_sigma is not None:
+        sig2 = s.refine_sigma
+
+    def refine(fam0, x0, j0, seed0, levels):
+        """``levels`` finer-knot levels from (fam0, x0) of J j0: every knot interval halved,
+        level by level, each warm-started from the best so far; (family, profile, J, the last
+        level's J, the gain of each level)."""
+        fam_b, prof_b, j_b, j_last, level_gains = fam0, fam0.decode(x0), j0, None, []
+        level_fam = fam0  # each level halves the previous level's family, kept or not
+        for level in range(levels):
+            first = level == 0 and fam0 is speed_fam
+            fam2 = level_fam.finer(s.refine_knots if first else level_fam.n_knots - 1)
+            x2, j_last, _ = run(fam2, fam2.encode(prof_b), sig2, s.refine_evals,
+                                seed0 + 100 * level)  # fmt: skip
+            level_gains.append((j_b - j_last) / j_b)
+            level_fam = fam2
+            if j_last <= j_b:  # a tie keeps the finer family (it holds the same profile)
+                fam_b, prof_b, j_b = fam2, fam2.decode(x2), j_last
+        return fam_b, prof_b, j_b, j_last, level_gains
+
+    for r, (e, ind) in enumerate(zip(results, independent(kinds), strict=True)):
+        e["J_coarse"], e["chain"] = e["J"], None
+        if s.refine_restarts and refining and ind:  # compared in the finest family
+            e["chain"] = refine(e["fam"], e["x"], e["J"], s.seed + 7 + case_index
+                                + 10_000 * (r + 1), s.refine_levels)  # fmt: skip
+            e["J"] = e["chain"][2]
     j_restarts = [e["J"] for e in results]
     top = min(results, key=lambda e: e["J"])
-    fam, x_best, j_coarse = top["fam"], top["x"], top["J"]
+    fam, x_best, j_coarse = top["fam"], top["x"], top["J_coarse"]
     best, j_best = fam.decode(x_best), j_coarse
     j_refined = None
     gains: list[float] = []  # per refinement level: how much the finer knots lowered J
-    if s.refine_knots > 0 and s.refine_evals > 0:  # every knot interval halved, level by level
-        sig2 = s.polish_sigma if s.polish_evals > 0 else 0.5 * s.sigma0
-        if s.refine_sigma is not None:
-            sig2 = s.refine_sigma
-        level_fam = fam  # each level halves the previous level's family, kept or not
-        for level in range(s.refine_levels):
-            first = level == 0 and fam is speed_fam
-            fam2 = level_fam.finer(s.refine_knots if first else level_fam.n_knots - 1)
-            x2, j_refined, _ = run(fam2, fam2.encode(best), sig2, s.refine_evals,
-                                   s.seed + 7 + case_index + 100 * level)  # fmt: skip
-            gains.append((j_best - j_refined) / j_best)
-            level_fam = fam2
-            if j_refined <= j_best:  # a tie keeps the finer family (it holds the same profile)
-                fam, best, j_best = fam2, fam2.decode(x2), j_refined
+    if top["chain"] is not None:  # the best restart was refined with the others
+        fam, best, j_best, j_refined, gains = top["chain"]
+    elif refining:  # a candidate best (with refine_restarts already in a fine family): its
+        # intervals halved once more for the evidence, not refine_levels times (no knot creep)
+        levels = 1 if s.refine_restarts else s.refine_levels
+        fam, best, j_best, j_refined, gains = refine(fam, x_best, j_coarse,
+                                                     s.seed + 7 + case_index, levels)  # fmt: skip
     info = fly_profile(env, case, best)  # the oracle's J is the env's J of the replayed profile
     miss = _miss_of(info, ranged)
     reach = None
@@ -1064,6 +1094,7 @@ def solve_case(env, case: dict, settings: OracleSettings, case_index: int = 0) -
         "J_policies": [e["J_policy"] for e in results],
         "best_start": top["start"],
         "J_restarts": j_restarts,
+        "J_restarts_coarse": [e["J_coarse"] for e in results],
         "restart_spread": ev["restart_spread"],
         "restarts_agree": ev["restarts_agree"],
         "agree_gap": ev["agree_gap"],

@@ -424,7 +424,8 @@ def test_shipped_oracles_match_their_cases_and_replay(name):
 def test_shipped_v1_oracle_is_below_the_informed_pc():
     """The shipped v1 oracle lies below the informed predictor-corrector flown now (the
     clairvoyant oracle bounds the information bound) on its first cases, and its stored
-    profile replays to its stored J (the env is deterministic for a case)."""
+    profile replays to its stored J (the env is deterministic for a case; to 1e-12 across
+    machines: another CPU's libm rounds a few last bits differently)."""
     from agents.episodes import run_episode
     from agents.policies import make_policy
 
@@ -434,7 +435,8 @@ def test_shipped_v1_oracle_is_below_the_informed_pc():
     for i in range(3):
         row, _ = run_episode(env, make_policy("pc:informed=true", env.config), cases[i])
         assert rows[i]["J"] < row["J"]
-        assert fly_profile(env, cases[i], profile_of(rows[i]))["J"] == rows[i]["J"]
+        replay = fly_profile(env, cases[i], profile_of(rows[i]))["J"]
+        assert replay == pytest.approx(rows[i]["J"], rel=1e-12)
 
 
 # ------------------------------------------------------------------------ gaps by hand
@@ -977,3 +979,27 @@ def test_on_target_is_refused_where_no_landing_site_is_judged(tmp_path, capsys):
     err = capsys.readouterr().err
     assert rc == 2 and "--on-target" in err and "no landing site" in err
     assert not (tmp_path / "o").exists()
+
+
+def test_refine_restarts_compares_every_restart_in_the_finest_family():
+    """``refine_restarts``: each independent restart goes through the finer-knot levels before
+    the restarts are compared: ``J_restarts`` are the refined J (never above the coarse ones,
+    ``J_restarts_coarse``), the evidence is computed from them, the kept profile is the best
+    refined restart's (its chain's gains are the row's) and replays to its J; without the
+    setting the row is the one the search always gave (the same seeds, bit for bit)."""
+    env = make_env("EntryGuidance-v0")
+    st = replace(TINY, restarts=2, max_evals=20, refine_knots=3, refine_evals=20,
+                 refine_levels=2)  # fmt: skip
+    plain = solve_case(env, nominal_case(), st)
+    row = solve_case(env, nominal_case(), replace(st, refine_restarts=True))
+    assert row["J_restarts_coarse"] == plain["J_restarts"] == plain["J_restarts_coarse"]
+    assert all(r <= c for r, c in zip(row["J_restarts"], row["J_restarts_coarse"], strict=True))
+    assert row["J"] == min(row["J_restarts"]) <= min(row["J_restarts_coarse"])
+    e = evidence(row["J_restarts"], row["start_kinds"], row["refine_gain"])
+    assert {k: row[k] for k in e} == e
+    assert row["n_knots"] == 13 and len(row["refine_gains"]) == 2
+    assert fly_profile(env, nominal_case(), _profile_of(row))["J"] == row["J"]
+    # the extra cost: two levels of at most 20 candidates (+ a population) per restart
+    assert plain["evaluations"] < row["evaluations"] <= plain["evaluations"] + 2 * 2 * 40
+    with pytest.raises(InputError, match="--refine-restarts 1 must be true or false"):
+        replace(st, refine_restarts=1)

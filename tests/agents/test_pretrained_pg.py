@@ -23,7 +23,10 @@ TEST_CASES = REPO / "agents" / "cases" / "dispersed_200.json"
 def test_shipped_pg_policy_flies_as_evaluated():
     """Intact, found by name, refused on the plain v0 env with the env to use, and the first
     test cases flown in one batch give the README evaluation's J and miss (case 0: J 2.1837,
-    12.6 m; a batch of 1 gives 2.1823: torch's one-row product rounds differently)."""
+    12.6 m; a batch of 1 gives 2.1823: torch's one-row product rounds differently; another
+    CPU's kernels round differently too, and the closed loop carries it on: on an AMD EPYC
+    case 0 misses by 9.95 m and case 1 gives J 2.2857, so J is held to 0.01 and the miss to
+    5 m)."""
     assert "ppo_entry_pg" in pretrained_names()
     verify_manifest(pretrained_dir("ppo_entry_pg"), kind="train_run")
     pol = make_policy("pretrained:ppo_entry_pg")
@@ -36,5 +39,5 @@ def test_shipped_pg_policy_flies_as_evaluated():
     assert [r["outcome"] for r in rows] == ["gate"] * 4
     want = [(2.1837, 12.6), (2.2805, 3.7), (2.1917, 16.9), (2.1990, 17.6)]
     for r, (j, miss) in zip(rows, want, strict=True):
-        assert r["J"] == pytest.approx(j, abs=0.002)
-        assert r["miss_m"] == pytest.approx(miss, abs=2.0)
+        assert r["J"] == pytest.approx(j, abs=0.01)
+        assert r["miss_m"] == pytest.approx(miss, abs=5.0)

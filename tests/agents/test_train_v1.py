@@ -111,7 +111,10 @@ def test_shipped_v1_policy_flies_as_evaluated():
     """``pretrained:ppo_range_v1``: intact, on the predicted-miss env, and the first test cases
     flown in one batch as in the README's evaluation (case 0: J 3.9515, deploy miss 2.238 km).
     Flown alone (a batch of 1) case 0 gives J 4.507 and 5.2 km: torch's one-row product
-    rounds differently and this policy's closed loop amplifies it (README)."""
+    rounds differently and this policy's closed loop amplifies it (README). Another CPU's
+    kernels round differently as well: on an AMD EPYC case 0 gives J 3.921 and 1.65 km, so
+    J is held to 0.1 and the miss to 1 km (a broken observation or normalisation path misses
+    by tens of km)."""
     from agents.resources import pretrained_dir
     from entry_gym.outdir import verify_manifest
 
@@ -121,5 +124,6 @@ def test_shipped_v1_policy_flies_as_evaluated():
     pol.check_env(make_env(env_cfg).observation_space)
     rows, _ = fly_cases(pol, env_cfg, read_case_file(TEST_CASES)[0][:4])
     assert [r["outcome"] for r in rows] == ["gate"] * 4
-    assert rows[0]["J"] == pytest.approx(3.9515, abs=0.02)
-    assert rows[0]["miss_m"] == pytest.approx(2237.8, abs=100.0)
+    assert rows[0]["J"] == pytest.approx(3.9515, abs=0.1)
+    assert rows[0]["miss_m"] == pytest.approx(2237.8, abs=1000.0)
+    assert all(r["miss_m"] < 10e3 for r in rows)
