@@ -742,7 +742,8 @@ def add_subcommands(sub) -> None:
                     help="carry every independent restart through the finer-knot levels "
                     "before the restarts are compared, so that agreement is judged in the "
                     "finest family (where a candidate from --start oracle already is); costs "
-                    "--refine-levels x --refine-evals more candidates per independent restart")  # fmt: skip
+                    "--refine-levels x --refine-evals more candidates per independent "
+                    "restart")  # fmt: skip
     op.add_argument("--refine-sigma", type=float, default=None,
                     help="initial step on [0, 1] of the finer-knot run from the best profile "
                     "(default: --polish-sigma with polish runs, else 0.125); a small step "
