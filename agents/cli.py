@@ -541,7 +541,8 @@ def add_subcommands(sub) -> None:
 
     tp = sub.add_parser(
         "train",
-        help="train a bank-angle guidance policy (PPO, RecurrentPPO, SAC, TD3)",
+        help="train a bank-angle guidance policy (PPO, RecurrentPPO, A2C, TRPO, SAC, TD3, DDPG, "
+        "TQC, CrossQ)",
         description="Train a stable-baselines3 / sb3-contrib algorithm (the config's algo:) on "
         "EntryGuidance-v0 with dispersions, per a training YAML. Writes a run folder: resolved "
         "config, commands.txt, version, final/ and best/ policy folders (safetensors + JSON), "

@@ -26,7 +26,10 @@ class NormalizeConfig(_Model):
 
 
 class PPOConfig(_Model):
-    """stable-baselines3 PPO hyperparameters (names as in ``PPO(...)``)."""
+    """On-policy hyperparameters (``algo: ppo``, ``recurrent_ppo``, ``a2c`` or ``trpo``; names as
+    in ``PPO(...)``; each algorithm takes those its constructor has: a value set away from its
+    default that the algorithm does not take is an error, e.g. ``clip_range`` for A2C; None
+    leaves the algorithm's own default, e.g. TRPO's ``target_kl`` 0.01)."""
 
     learning_rate: float = _rng(0, 1, lo_open=True, default=3e-4)
     n_steps: int = _rng(8, 100000, default=256)
@@ -55,7 +58,11 @@ class LSTMConfig(_Model):
 
 
 class OffPolicyConfig(_Model):
-    """SAC / TD3 hyperparameters (``algo: sac`` or ``td3``; names as in ``SAC(...)``)."""
+    """Off-policy hyperparameters (``algo: sac``, ``td3``, ``ddpg``, ``tqc`` or ``crossq``;
+    names as in ``SAC(...)``; each algorithm takes those its constructor has: a value set away
+    from its default that the algorithm does not take is an error, e.g. ``tau`` for CrossQ,
+    which has no target network; ``action_noise_std`` is TD3's and DDPG's Gaussian action
+    noise, in units of the action)."""
 
     learning_rate: float = _rng(0, 1, lo_open=True, default=3e-4)
     buffer_size: int = _rng(1, 10**8, default=1_000_000)
@@ -106,13 +113,28 @@ class InitFromConfig(_Model):
     log_std: float | None = _rng(-10, 2, default=None)
 
 
+#: ``algo:`` values: stable-baselines3 and sb3-contrib algorithms for a continuous action (the
+#: bank command); DQN and QR-DQN need a discrete one, ARS trains without a replay or a rollout
+#: buffer of this kind and is not offered.
+ON_POLICY_ALGOS = ("ppo", "recurrent_ppo", "a2c", "trpo")
+OFF_POLICY_ALGOS = ("sac", "td3", "ddpg", "tqc", "crossq")
+AlgoName = Literal["ppo", "recurrent_ppo", "a2c", "trpo", "sac", "td3", "ddpg", "tqc", "crossq"]
+
+
 class TrainConfig(_Model):
-    """A training run: ``algo`` (``ppo`` default; ``recurrent_ppo`` uses ``ppo`` + ``lstm``,
-    ``sac`` and ``td3`` use ``off_policy``), the env, normalisation, evaluation, checkpoints."""
+    """A training run: ``algo`` (``ppo`` default; the on-policy ``ppo``, ``recurrent_ppo`` (+
+    ``lstm``), ``a2c`` and ``trpo`` take their settings from ``ppo:``, the off-policy ``sac``,
+    ``td3``, ``ddpg``, ``tqc`` and ``crossq`` from ``off_policy:``; ``algo_kwargs``: any other
+    keyword of the algorithm's constructor, e.g. TQC's ``top_quantiles_to_drop_per_net``, and
+    ``policy_kwargs`` entries such as ``n_quantiles``), the env, normalisation, evaluation,
+    checkpoints."""
 
     kind: Literal["train"] = "train"
     name: str = "ppo_entry"
-    algo: Literal["ppo", "recurrent_ppo", "sac", "td3"] = "ppo"
+    algo: AlgoName = "ppo"
+    algo_kwargs: dict[str, int | float | bool | str | list[int] | list[float] | dict] = Field(
+        default_factory=dict
+    )
     env: EnvConfig = EnvConfig()
     env_file: str | None = None
     n_envs: int = _rng(1, 256, default=8)

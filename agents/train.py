@@ -26,6 +26,7 @@ rows past that checkpoint (they are flown again), so the curve never repeats a s
 from __future__ import annotations
 
 import csv
+import inspect
 import io
 import json
 import re
@@ -64,7 +65,15 @@ CKPT_RE = re.compile(r"^step_(\d+)$")
 #: landing miss on the range variant, the gate altitude miss on v0) over the successful runs
 CURVE_FIELDS = ("timesteps", "J_mean", "J_median", "J_p95", "miss_mean_m", "miss_p95_m",
                 "failed", "wall_s")  # fmt: skip
-SB3_NAMES = {"ppo": "PPO", "recurrent_ppo": "RecurrentPPO", "sac": "SAC", "td3": "TD3"}
+#: the train config's ``algo:`` -> the algorithm's name (:data:`agents.policy_folder.ALGORITHMS`)
+SB3_NAMES = {"ppo": "PPO", "recurrent_ppo": "RecurrentPPO", "a2c": "A2C", "trpo": "TRPO",
+             "sac": "SAC", "td3": "TD3", "ddpg": "DDPG", "tqc": "TQC",
+             "crossq": "CrossQ"}  # fmt: skip
+#: block settings that go into ``policy_kwargs`` or the action noise, not the constructor
+_POLICY_SETTINGS = ("net_arch", "activation", "log_std_init", "ortho_init", "action_noise_std")
+#: constructor keywords train sets itself (not through a block or ``algo_kwargs``)
+_RESERVED = ("policy", "env", "seed", "device", "tensorboard_log", "verbose", "action_noise",
+             "_init_setup_model")  # fmt: skip
 
 
 class TimedEnv(gym.Wrapper):
@@ -292,42 +301,90 @@ def plot_eval_curve(run: Path) -> Path | None:
     return atomic_write_bytes(run / "eval_curve.png", buf.getvalue())
 
 
+def _block_kwargs(block, cls, where: str) -> dict:
+    """The constructor keywords of ``cls`` that the settings block ``block`` gives (its
+    values, None meaning the algorithm's own default); a setting away from its default that
+    ``cls`` does not take is a ConfigError (it would be silently ignored)."""
+    params = set(inspect.signature(cls.__init__).parameters)
+    default = type(block)()
+    kw = {}
+    for name, value in block.model_dump().items():
+        if name in _POLICY_SETTINGS:
+            continue
+        if name in params:
+            if value is not None:
+                kw[name] = value
+        elif value != getattr(default, name):
+            raise ConfigError(f"train config: {where}.{name}: {cls.__name__} has no {name} "
+                              f"(remove it, or pick an algorithm that takes it)")  # fmt: skip
+    return kw
+
+
+def _check_policy_setting(block, key: str, applies: bool, algo: str, where: str) -> None:
+    if not applies and getattr(block, key) != getattr(type(block)(), key):
+        raise ConfigError(f"train config: {where}.{key}: {algo} does not use it")
+
+
 def build_model(cfg: TrainConfig, venv, run: Path):
-    """A fresh SB3 / sb3-contrib model for ``cfg.algo`` on ``venv``."""
+    """A fresh SB3 / sb3-contrib model for ``cfg.algo`` on ``venv``: the block's settings the
+    algorithm takes (``ppo:`` for the on-policy algorithms, ``off_policy:`` for the others),
+    then ``algo_kwargs``.
+
+    Raises:
+        ConfigError: a setting the algorithm does not take, or an ``algo_kwargs`` key that is
+            not its constructor's, or given twice.
+    """
     import torch
 
+    from agents.config import ON_POLICY_ALGOS
     from agents.policy_folder import algorithm_class
 
-    cls = algorithm_class(SB3_NAMES[cfg.algo], "train config: algo")
+    name = SB3_NAMES[cfg.algo]
+    cls = algorithm_class(name, "train config: algo")
     common = {"seed": cfg.seed, "device": "cpu", "tensorboard_log": str(run / "tb"), "verbose": 0}
-    if cfg.algo in ("ppo", "recurrent_ppo"):
-        p = cfg.ppo
-        act = torch.nn.Tanh if p.activation == "tanh" else torch.nn.ReLU
-        pk = {"net_arch": list(p.net_arch), "activation_fn": act,
-              "log_std_init": p.log_std_init, "ortho_init": p.ortho_init}  # fmt: skip
+    on_policy = cfg.algo in ON_POLICY_ALGOS
+    where = "ppo" if on_policy else "off_policy"
+    block = cfg.ppo if on_policy else cfg.off_policy
+    kw = _block_kwargs(block, cls, where)
+    act = torch.nn.Tanh if block.activation == "tanh" else torch.nn.ReLU
+    pk: dict = {"net_arch": list(block.net_arch), "activation_fn": act}
+    if on_policy:
+        pk.update({"log_std_init": block.log_std_init, "ortho_init": block.ortho_init})
         if cfg.algo == "recurrent_ppo":
             pk.update(cfg.lstm.model_dump())
-        return cls(
-            "MlpPolicy" if cfg.algo == "ppo" else "MlpLstmPolicy", venv,
-            learning_rate=p.learning_rate, n_steps=p.n_steps, batch_size=p.batch_size,
-            n_epochs=p.n_epochs, gamma=p.gamma, gae_lambda=p.gae_lambda,
-            clip_range=p.clip_range, ent_coef=p.ent_coef, vf_coef=p.vf_coef,
-            max_grad_norm=p.max_grad_norm, target_kl=p.target_kl, policy_kwargs=pk, **common,
-        )  # fmt: skip
-    o = cfg.off_policy
-    act = torch.nn.Tanh if o.activation == "tanh" else torch.nn.ReLU
-    kw = {}
-    if cfg.algo == "td3" and o.action_noise_std > 0:
-        from stable_baselines3.common.noise import NormalActionNoise
+    else:
+        noisy = cfg.algo in ("td3", "ddpg")  # deterministic actors explore by action noise
+        _check_policy_setting(block, "action_noise_std", noisy, name, where)
+        if noisy and block.action_noise_std > 0:
+            from stable_baselines3.common.noise import NormalActionNoise
 
-        n = venv.action_space.shape[0]
-        kw["action_noise"] = NormalActionNoise(np.zeros(n), o.action_noise_std * np.ones(n))
-    return cls(
-        "MlpPolicy", venv, learning_rate=o.learning_rate, buffer_size=o.buffer_size,
-        learning_starts=o.learning_starts, batch_size=o.batch_size, tau=o.tau, gamma=o.gamma,
-        train_freq=o.train_freq, gradient_steps=o.gradient_steps,
-        policy_kwargs={"net_arch": list(o.net_arch), "activation_fn": act}, **kw, **common,
-    )  # fmt: skip
+            n = venv.action_space.shape[0]
+            kw["action_noise"] = NormalActionNoise(np.zeros(n),
+                                                   block.action_noise_std * np.ones(n))  # fmt: skip
+    params = set(inspect.signature(cls.__init__).parameters)
+    for key, value in cfg.algo_kwargs.items():
+        if key == "policy_kwargs":
+            if not isinstance(value, dict):
+                raise ConfigError("train config: algo_kwargs.policy_kwargs must be a mapping")
+            clash = sorted(set(value) & {"net_arch", "activation_fn", "log_std_init",
+                                         "ortho_init"})  # fmt: skip
+            if clash:
+                raise ConfigError(f"train config: algo_kwargs.policy_kwargs.{clash[0]}: set it "
+                                  f"in {where}: (net_arch, activation, ...)")  # fmt: skip
+            pk.update(value)
+            continue
+        if key not in params or key in _RESERVED:
+            takes = sorted(params - set(_RESERVED) - {"policy_kwargs"})
+            raise ConfigError(f"train config: algo_kwargs.{key}: not a setting of {name} "
+                              f"(it takes {', '.join(takes)})")  # fmt: skip
+        if key in kw:
+            raise ConfigError(f"train config: algo_kwargs.{key}: already set by {where}.{key}")
+        kw[key] = value
+    policy = "MlpLstmPolicy" if cfg.algo == "recurrent_ppo" else "MlpPolicy"
+    try:
+        return cls(policy, venv, policy_kwargs=pk, **kw, **common)
+    except (TypeError, ValueError, AssertionError) as err:
+        raise ConfigError(f"train config: {name} refused its settings ({err})") from None
 
 
 def read_init_policy(init):
@@ -395,7 +452,9 @@ def init_from_policy(init, model, venv, algo: str) -> Path:
 
 
 def _gamma(cfg: TrainConfig) -> float:
-    return cfg.off_policy.gamma if cfg.algo in ("sac", "td3") else cfg.ppo.gamma
+    from agents.config import OFF_POLICY_ALGOS
+
+    return cfg.off_policy.gamma if cfg.algo in OFF_POLICY_ALGOS else cfg.ppo.gamma
 
 
 def train(

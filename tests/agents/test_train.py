@@ -468,10 +468,16 @@ def test_command_txt_records_the_command_given_to_main(trained):
     assert "train" in cmd and str(run) in cmd and "--no-progress" in cmd
 
 
-@pytest.mark.parametrize("algo", ["recurrent_ppo", "sac", "td3"])
+OTHER_ALGOS = {"recurrent_ppo": "RecurrentPPO", "a2c": "A2C", "trpo": "TRPO", "sac": "SAC",
+               "td3": "TD3", "ddpg": "DDPG", "tqc": "TQC", "crossq": "CrossQ"}  # fmt: skip
+
+
+@pytest.mark.parametrize("algo", sorted(OTHER_ALGOS))
 def test_other_algorithms_train_resume_and_load(algo, tmp_path):
-    """algo: in the train config builds SAC, TD3 or RecurrentPPO; their run folders hold the
-    same policy folders, sb3: reads the algorithm from them, and --resume continues."""
+    """algo: in the train config builds every stable-baselines3 / sb3-contrib algorithm for
+    a continuous action (RecurrentPPO, A2C, TRPO, SAC, TD3, DDPG, TQC, CrossQ); their run
+    folders hold the same policy folders, sb3: reads the algorithm from them, and --resume
+    continues."""
     extra = {
         "algo": algo,
         "n_envs": 1,
@@ -486,13 +492,17 @@ def test_other_algorithms_train_resume_and_load(algo, tmp_path):
         "checkpoint_every_timesteps": 64,
     }
     cfg = tiny_config(**extra)
-    cfg["ppo"] = {"n_steps": 32, "batch_size": 32, "n_epochs": 1, "net_arch": [8]}
+    cfg["ppo"] = {"n_steps": 32, "net_arch": [8]}
+    if algo in ("ppo", "recurrent_ppo", "trpo"):  # A2C has neither
+        cfg["ppo"].update({"batch_size": 32, **({} if algo == "trpo" else {"n_epochs": 1})})
+    if algo == "crossq":  # no target network: no tau
+        cfg["off_policy"]["tau"] = 0.005
     (tmp_path / "c.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
     run = tmp_path / "run"
     argv = ["train", "--config", str(tmp_path / "c.yaml"), "--timesteps", "128"]
     assert main([*argv, "--out", str(run), "--no-progress"]) == 0
     assert main(["train", "--resume", str(run), "--timesteps", "192", "--no-progress"]) == 0
-    want = {"recurrent_ppo": "RecurrentPPO", "sac": "SAC", "td3": "TD3"}[algo]
+    want = OTHER_ALGOS[algo]
     pol = make_policy(f"sb3:{run}@final")
     assert pol.algorithm == want
     assert json.loads((run / "final" / "policy.json").read_text())["num_timesteps"] == 192
@@ -621,3 +631,42 @@ def test_shaping_on_a_plain_v0_env_is_a_config_error(tmp_path, capsys):
     rc = main(["train", "--config", str(cfg), "--out", str(tmp_path / "r"), "--no-progress"])
     assert rc == 2
     assert "needs the env option predicted_gate" in capsys.readouterr().err
+
+
+def test_settings_an_algorithm_does_not_take_are_refused_and_algo_kwargs_pass_through(tmp_path):
+    """A block setting set away from its default that the algorithm does not take fails
+    naming it (never silently ignored); ``algo_kwargs`` reaches the constructor (TQC's
+    quantiles, into the model and its resolved config) and refuses unknown or doubled keys."""
+    from agents.config import load_train_config
+    from agents.train import build_model
+    from entry_gym.config import ConfigError
+    from entry_gym.envs import make_env
+
+    def build(**extra):
+        from stable_baselines3.common.env_util import make_vec_env
+        from stable_baselines3.common.vec_env import DummyVecEnv
+
+        cfg = load_train_config(write_config(tmp_path / "a.yaml", **extra))
+        venv = make_vec_env(make_env, n_envs=1, seed=0, env_kwargs={"config": cfg.env},
+                            vec_env_cls=DummyVecEnv)  # fmt: skip
+        return build_model(cfg, venv, tmp_path)
+
+    with pytest.raises(ConfigError, match=r"ppo\.clip_range: A2C has no clip_range"):
+        build(algo="a2c", ppo={"clip_range": 0.1})
+    with pytest.raises(ConfigError, match=r"off_policy\.tau: CrossQ has no tau"):
+        build(algo="crossq", off_policy={"tau": 0.01})
+    with pytest.raises(ConfigError, match=r"off_policy\.action_noise_std: SAC does not use it"):
+        build(algo="sac", off_policy={"action_noise_std": 0.3})
+    with pytest.raises(ConfigError, match=r"algo_kwargs\.n_quantile: not a setting of TQC"):
+        build(algo="tqc", algo_kwargs={"n_quantile": 5})
+    with pytest.raises(ConfigError, match=r"algo_kwargs\.gamma: already set by off_policy"):
+        build(algo="tqc", algo_kwargs={"gamma": 0.9})
+    with pytest.raises(ConfigError, match=r"policy_kwargs\.net_arch: set it in off_policy"):
+        build(algo="tqc", algo_kwargs={"policy_kwargs": {"net_arch": [4]}})
+    model = build(algo="tqc", off_policy={"net_arch": [8]},
+                  algo_kwargs={"top_quantiles_to_drop_per_net": 3,
+                               "policy_kwargs": {"n_quantiles": 7}})  # fmt: skip
+    assert model.top_quantiles_to_drop_per_net == 3
+    assert model.policy.critic.quantiles_total == 7 * model.policy.critic.n_critics
+    trpo = build(algo="trpo", ppo={"n_steps": 64})  # None leaves TRPO's own target_kl
+    assert trpo.target_kl == 0.01 and trpo.gamma == 0.999
