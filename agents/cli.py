@@ -305,7 +305,10 @@ def cmd_oracle(args: argparse.Namespace) -> int:
     from entry_gym.errors import InputError
     from entry_gym.outdir import check_target, staged_dir
 
-    args.cases = resolve_cases(args.cases)  # a path, agents/cases/... or a shipped name
+    if args.extend is not None:
+        return _oracle_extend(args)
+    args.env = "EntryGuidance-v0" if args.env is None else args.env
+    args.cases = resolve_cases(DEFAULT_CASES if args.cases is None else args.cases)
     cases, _ = read_case_file(args.cases)
     if args.n_cases is not None:
         if args.n_cases < 1:
@@ -362,6 +365,44 @@ def cmd_oracle(args: argparse.Namespace) -> int:
           f"{j['median']:.4f} max {j['max']:.4f}; converged {summary['converged']}/"
           f"{summary['n_cases']} ({time.perf_counter() - t0:.1f} s); wrote {out}/oracle.csv, "
           "oracle.json, summary.json, summary.md")  # fmt: skip
+    return 0
+
+
+def _oracle_extend(args: argparse.Namespace) -> int:
+    """``entry-gym oracle --extend DIR --out OUT``: more finer-knot levels on DIR's cases."""
+    from agents.oracle import extend_oracle, read_oracle
+    from entry_gym.cli import check_out_dir, write_run_metadata
+    from entry_gym.errors import InputError
+    from entry_gym.outdir import check_target, staged_dir
+
+    for flag, value in (("--env", args.env), ("--cases", args.cases),
+                        ("--n-cases", args.n_cases)):  # fmt: skip
+        if value is not None:
+            raise InputError(f"--extend takes the env and cases of {str(args.extend)!r}; "
+                             f"leave out {flag}")  # fmt: skip
+    if args.resume:
+        raise InputError("--extend writes a new folder; --resume does not apply")
+    if args.workers < 1:
+        raise InputError(f"--workers {args.workers} must be >= 1")
+    if args.refine_levels < 1:
+        raise InputError(f"--refine-levels {args.refine_levels} must be an integer >= 1")
+    read_oracle(args.extend)  # a bad DIR fails before any work
+    out = Path(args.out)
+    check_out_dir("--out", out)
+    if out.resolve() == Path(args.extend).resolve():
+        raise InputError("--out must differ from --extend DIR (the source stays as it is)")
+    check_target(out, args.force)
+    t0 = time.perf_counter()
+    with staged_dir(out, force=args.force, kind="oracle", command=_command(args)) as tmp:
+        write_run_metadata(tmp, argv=args.argv)
+        summary = extend_oracle(args.extend, tmp, args.refine_levels, args.refine_evals,
+                                args.refine_sigma, args.seed, workers=args.workers,
+                                progress=not args.no_progress)  # fmt: skip
+    j = summary["J"]
+    print(f"oracle {args.extend} extended by {args.refine_levels} level(s), "
+          f"{summary['n_cases']} cases: J mean {j['mean']:.4f}; converged "
+          f"{summary['converged']}/{summary['n_cases']} ({time.perf_counter() - t0:.1f} s); "
+          f"wrote {out}/")  # fmt: skip
     return 0
 
 
@@ -670,11 +711,23 @@ def add_subcommands(sub) -> None:
         "oracle.json, summary.json/md and the command/version.",
         formatter_class=HelpFormatter,
     )
-    op.add_argument("--env", default="EntryGuidance-v0",
+    op.add_argument("--env", default=None,
                     help="env id (EntryGuidance-v0, EntryGuidanceRange-v0, "
                     "EntryGuidanceRange-v1), a YAML file or a shipped config name "
-                    "(on v1 the oracle knows the truth: a clairvoyant bound)")  # fmt: skip
-    op.add_argument("--cases", default=DEFAULT_CASES, help="frozen case file or a shipped name")
+                    "(on v1 the oracle knows the truth: a clairvoyant bound; default: "
+                    "EntryGuidance-v0)")  # fmt: skip
+    op.add_argument(
+        "--cases",
+        default=None,
+        help=f"frozen case file or a shipped name (default: {DEFAULT_CASES})",
+    )
+    op.add_argument("--extend", type=Path, default=None, metavar="DIR",
+                    help="add --refine-levels finer-knot levels (--refine-evals each, step "
+                    "--refine-sigma, default DIR's) to every case of the oracle folder DIR "
+                    "and write the result to --out: DIR's env, cases, restarts and evidence, "
+                    "the new levels' gains appended and the last one the evidence (as a run "
+                    "with that many more levels); only --refine-levels, --refine-evals, "
+                    "--refine-sigma, --seed and --workers apply")  # fmt: skip
     op.add_argument("--n-cases", type=int, default=None, help="only the first N cases")
     op.add_argument("--out", type=Path, required=True, help="output folder")
     op.add_argument("--knots", type=int, default=6, help="bank-magnitude knots over speed")

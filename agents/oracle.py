@@ -1382,6 +1382,7 @@ def _same_run(meta: dict, m: dict) -> bool:
         and {**d, **(meta.get("settings") or {})} == {**d, **(m.get("settings") or {})}
         and meta.get("algorithm_version", 1) == m.get("algorithm_version", 1)
         and meta.get("start_oracle_sha256") == m.get("start_oracle_sha256")
+        and meta.get("extensions") == m.get("extensions")  # an --extend folder is another run
     )
 
 
@@ -1456,6 +1457,104 @@ def run_oracle(
                 done(row)
     bar.close()
     return summary
+
+
+#: what a finer-knot level of :func:`extend_oracle` replaces in a row when it lowers J
+_PROFILE_KEYS = ("n_knots", "knot_speeds_ms", "knot_bank_deg", "reversal_speeds_ms",
+                 "profile_kind", "sequence")  # fmt: skip
+
+
+def _extend_worker(args) -> dict:
+    env_spec, case, settings, i, row = args
+    return extend_row(make_env(env_spec), case, settings, i, row)
+
+
+def extend_row(env, case: dict, settings: OracleSettings, case_index: int, row: dict) -> dict:
+    """One oracle row with ``settings.refine_levels`` more finer-knot levels: the row's
+    profile (in its own family) is flown as the start point (``settings`` here hold the
+    folder's settings with ``start="oracle"``, one restart, ``candidate_evals=0``), its knot
+    intervals are halved level by level as in :func:`solve_case`, and the row takes the
+    lower J and its profile and terms. The restarts' evidence is the row's own (its
+    ``J_restarts`` and start kinds); ``refine_gains`` gets the new levels' gains appended,
+    ``refine_gain`` (the evidence) is the last one, ``converged`` is recomputed."""
+    new = solve_case(env, case, settings, case_index)
+    out = dict(row)
+    if new["J"] < row["J"]:
+        keep = ("case_index", "start_kinds", "J_starts", "J_policies", "best_start",
+                "J_restarts", "J_restarts_coarse", "restart_spread", "restarts_agree",
+                "agree_gap", "J_coarse", "reach_miss_m", "evaluations", "wall_s")  # fmt: skip
+        out.update({k: v for k, v in new.items() if k not in keep})
+    out["refine_gains"] = list(row.get("refine_gains") or []) + list(new["refine_gains"])
+    out["refine_gain"] = new["refine_gain"]
+    out["J_refined"] = new["J_refined"]
+    kinds = row.get("start_kinds") or ["unknown"] * len(row["J_restarts"])
+    ev = evidence(row["J_restarts"], kinds, out["refine_gain"])
+    out.update(ev)
+    out["evaluations"] = int(row["evaluations"]) + int(new["evaluations"])
+    out["wall_s"] = float(row["wall_s"]) + float(new["wall_s"])
+    return out
+
+
+def extend_oracle(
+    folder: str | Path,
+    out_dir: str | Path,
+    levels: int,
+    refine_evals: int,
+    refine_sigma: float | None,
+    seed: int,
+    workers: int = 1,
+    progress: bool = True,
+) -> dict:
+    """Add ``levels`` finer-knot levels to every case of the oracle folder ``folder`` and write
+    the result to ``out_dir`` (``entry-gym oracle --extend``): the same evidence definition
+    as a run with that many more ``--refine-levels`` (restarts agree; the last level gains
+    < 0.5 %), at the cost of the new levels only. The meta keeps the folder's, with
+    ``settings.refine_levels`` raised and an ``extensions`` entry (levels, budget, seed and
+    the source's ``oracle.json`` sha256), so ``--resume`` never mixes such a folder with a
+    fresh run."""
+    from dataclasses import replace
+
+    from tqdm.auto import tqdm
+
+    rows, meta = read_oracle(folder)
+    cases = meta.get("cases_values") or []
+    if len(cases) < len(rows):
+        raise InputError(f"--extend {str(folder)!r}: its meta holds no case values for its rows "
+                         "(an oracle folder older than them)")  # fmt: skip
+    base = OracleSettings(**{k: v for k, v in (meta.get("settings") or {}).items()
+                             if k in OracleSettings.__dataclass_fields__})  # fmt: skip
+    sig = base.refine_sigma if refine_sigma is None else refine_sigma
+    st = replace(base, start="oracle", start_oracle=str(folder), restarts=1, candidate_evals=0,
+                 refine_levels=levels, refine_evals=refine_evals, refine_sigma=sig, seed=seed,
+                 reach_evals=0, polish_evals=0, refine_restarts=False,
+                 refine_knots=max(base.refine_knots, 1))  # fmt: skip
+    if st.refine_evals < 1:
+        raise InputError(f"--refine-evals {refine_evals} must be >= 1 with --extend")
+    env_spec = meta["env"]
+    jobs = [(env_spec, cases[int(r["case_index"])], st, int(r["case_index"]), r) for r in rows]
+    bar = tqdm(total=len(jobs), desc="extend", unit="case", disable=not progress)
+    new_rows: list[dict] = []
+    if workers <= 1:
+        env = make_env(env_spec)
+        for _spec, c, s_, i, r in jobs:
+            new_rows.append(extend_row(env, c, s_, i, r))
+            bar.update(1)
+    else:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=workers) as ex:
+            for row in ex.map(_extend_worker, jobs):
+                new_rows.append(row)
+                bar.update(1)
+    bar.close()
+    m = dict(meta)
+    m["settings"] = {**(meta.get("settings") or {}),
+                     "refine_levels": int((meta.get("settings") or {}).get("refine_levels", 1))
+                     + levels}  # fmt: skip
+    m["extensions"] = [*(meta.get("extensions") or []),
+                       {"levels": levels, "refine_evals": refine_evals, "refine_sigma": sig,
+                        "seed": seed, "source_sha256": oracle_sha256(folder)}]  # fmt: skip
+    return write_oracle(Path(out_dir), new_rows, m)
 
 
 def replace_settings(settings: OracleSettings, start_profile: dict | None) -> OracleSettings:

@@ -1003,3 +1003,49 @@ def test_refine_restarts_compares_every_restart_in_the_finest_family():
     assert plain["evaluations"] < row["evaluations"] <= plain["evaluations"] + 2 * 2 * 40
     with pytest.raises(InputError, match="--refine-restarts 1 must be true or false"):
         replace(st, refine_restarts=1)
+
+
+def test_extend_adds_finer_levels_and_keeps_the_restarts_evidence(tmp_path, capsys):
+    """``oracle --extend DIR --out OUT``: every case gets the new levels from its stored
+    profile (in its family): J never rises, the gains are appended and the last is the
+    evidence, the restarts' evidence is DIR's, the profile replays to its J, DIR is left as
+    it was, the meta records the extension, and ``--resume`` of a fresh run into the
+    extended folder is refused; flags that do not apply are refused by name."""
+    src = tmp_path / "orc"
+    assert main(["oracle", "--env", "EntryGuidance-v0", "--cases", str(NOMINAL), "--out", str(src),
+                 "--knots", "3", "--restarts", "2", "--max-evals", "20", "--refine-evals", "20",
+                 "--no-progress"]) == 0  # fmt: skip
+    before = (src / "oracle.json").read_bytes()
+    old = read_oracle(src)[0][0]
+    out = tmp_path / "ext"
+    assert main(["oracle", "--extend", str(src), "--out", str(out), "--refine-levels", "2",
+                 "--refine-evals", "20", "--no-progress"]) == 0  # fmt: skip
+    assert "extended by 2 level(s)" in capsys.readouterr().out
+    assert (src / "oracle.json").read_bytes() == before
+    rows, meta = read_oracle(out)
+    row = rows[0]
+    assert row["J"] <= old["J"] and len(row["refine_gains"]) == 3
+    assert row["refine_gains"][0] == old["refine_gains"][0]
+    assert row["refine_gain"] == row["refine_gains"][-1]
+    assert row["J_restarts"] == old["J_restarts"] and row["start_kinds"] == old["start_kinds"]
+    assert row["converged"] == evidence(row["J_restarts"], row["start_kinds"],
+                                        row["refine_gain"])["converged"]  # fmt: skip
+    assert row["evaluations"] > old["evaluations"]
+    assert row["n_knots"] in (old["n_knots"], 2 * old["n_knots"] - 1, 4 * old["n_knots"] - 3)
+    env = make_env(meta["env"])
+    assert fly_profile(env, nominal_case(), profile_of(row))["J"] == row["J"]
+    assert meta["settings"]["refine_levels"] == 3 and meta["extensions"][0]["levels"] == 2
+    assert meta["extensions"][0]["source_sha256"] == oracle_sha256(src)
+    # a fresh run with the same settings is another run: --resume into it is refused
+    rc = main(["oracle", "--env", "EntryGuidance-v0", "--cases", str(NOMINAL), "--out", str(out),
+               "--knots", "3", "--restarts", "2", "--max-evals", "20", "--refine-evals", "20",
+               "--refine-levels", "3", "--resume", "--no-progress"])  # fmt: skip
+    assert rc == 2 and "differ from this command's" in capsys.readouterr().err
+    for flags, msg in ((["--env", "EntryGuidance-v0"], "leave out --env"),
+                       (["--n-cases", "1"], "leave out --n-cases"),
+                       (["--refine-levels", "0"], "--refine-levels 0 must be")):  # fmt: skip
+        rc = main(["oracle", "--extend", str(src), "--out", str(tmp_path / "x"), *flags,
+                   "--no-progress"])  # fmt: skip
+        assert rc == 2 and msg in capsys.readouterr().err
+    rc = main(["oracle", "--extend", str(src), "--out", str(src), "--force", "--no-progress"])
+    assert rc == 2 and "--out must differ" in capsys.readouterr().err
