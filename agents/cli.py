@@ -318,7 +318,8 @@ def cmd_oracle(args: argparse.Namespace) -> int:
         raise InputError(f"--workers {args.workers} must be >= 1")
     st = OracleSettings(n_knots=args.knots, n_reversals=args.reversals, restarts=args.restarts,
                         max_evals=args.max_evals, refine_knots=max(args.knots - 1, 0),
-                        refine_evals=args.refine_evals, seed=args.seed, start=args.start,
+                        refine_evals=200 if args.refine_evals is None else args.refine_evals,
+                        seed=args.seed, start=args.start,
                         popsize_growth=args.popsize_growth, start_sigma=args.start_sigma,
                         polish_evals=args.polish_evals, polish_sigma=args.polish_sigma,
                         reversal_evals=args.reversal_evals,
@@ -380,13 +381,25 @@ def _oracle_extend(args: argparse.Namespace) -> int:
         if value is not None:
             raise InputError(f"--extend takes the env and cases of {str(args.extend)!r}; "
                              f"leave out {flag}")  # fmt: skip
+    applies = {"extend", "out", "refine_levels", "refine_evals", "refine_sigma", "seed",
+               "workers", "no_progress", "force", "resume", "func", "_defaults", "argv",
+               "command", "env", "cases", "n_cases"}  # fmt: skip
+    for dest, default in sorted(args._defaults.items()):
+        if dest not in applies and getattr(args, dest, default) != default:
+            flag = "--" + dest.replace("_", "-")
+            raise InputError(f"{flag} does not apply with --extend (DIR's settings are kept; "
+                             "only --refine-levels, --refine-evals, --refine-sigma, --seed and "
+                             "--workers do)")  # fmt: skip
     if args.resume:
         raise InputError("--extend writes a new folder; --resume does not apply")
     if args.workers < 1:
         raise InputError(f"--workers {args.workers} must be >= 1")
     if args.refine_levels < 1:
         raise InputError(f"--refine-levels {args.refine_levels} must be an integer >= 1")
-    read_oracle(args.extend)  # a bad DIR fails before any work
+    try:
+        read_oracle(args.extend)  # a bad DIR fails before any work
+    except InputError as err:
+        raise InputError(str(err).replace("--oracle", "--extend", 1)) from None
     out = Path(args.out)
     check_out_dir("--out", out)
     if out.resolve() == Path(args.extend).resolve():
@@ -781,8 +794,9 @@ def add_subcommands(sub) -> None:
     op.add_argument(
         "--refine-evals",
         type=int,
-        default=200,
-        help="episodes (cap) of the finer-knot (2 knots - 1) convergence run",
+        default=None,
+        help="episodes (cap) of the finer-knot (2 knots - 1) convergence run (default: 200; "
+        "with --extend, DIR's)",
     )
     op.add_argument(
         "--refine-levels",
@@ -826,7 +840,8 @@ def add_subcommands(sub) -> None:
                     help="write --out in place after every case and keep the cases already "
                     "solved there (same env, cases and settings): an interrupted run keeps "
                     "its cases")  # fmt: skip
-    op.set_defaults(func=cmd_oracle)
+    # --extend refuses the search flags it does not use when they are given (not defaults)
+    op.set_defaults(func=cmd_oracle, _defaults={a.dest: a.default for a in op._actions})
 
     mp = sub.add_parser(
         "make-cases",

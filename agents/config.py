@@ -9,9 +9,9 @@ configs use so that they work from the installed package too.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from entry_gym.config import EnvConfig, _Model, _rng, load_config, read_yaml, register_kind
 
@@ -132,9 +132,35 @@ class TrainConfig(_Model):
     kind: Literal["train"] = "train"
     name: str = "ppo_entry"
     algo: AlgoName = "ppo"
-    algo_kwargs: dict[str, int | float | bool | str | list[int] | list[float] | dict] = Field(
-        default_factory=dict
-    )
+    algo_kwargs: dict[str, Any] = Field(default_factory=dict)
+
+    @field_validator("algo_kwargs")
+    @classmethod
+    def _plain_values(cls, v: dict) -> dict:
+        """Plain YAML values only (numbers, strings, booleans, None, lists and mappings of
+        them); a number YAML left as a string (``1e-5``: YAML 1.1 wants ``1.0e-5``) is read
+        as the number."""
+
+        def plain(x, where):
+            if isinstance(x, str):
+                try:
+                    return (
+                        float(x)
+                        if x.strip().lower() not in ("nan", "inf", "-inf", "infinity")
+                        else x
+                    )
+                except ValueError:
+                    return x
+            if x is None or isinstance(x, bool | int | float):
+                return x
+            if isinstance(x, list):
+                return [plain(e, where) for e in x]
+            if isinstance(x, dict):
+                return {str(k): plain(e, f"{where}.{k}") for k, e in x.items()}
+            raise ValueError(f"algo_kwargs.{where}: {type(x).__name__} is not a plain YAML value")
+
+        return {str(k): plain(e, str(k)) for k, e in v.items()}
+
     env: EnvConfig = EnvConfig()
     env_file: str | None = None
     n_envs: int = _rng(1, 256, default=8)

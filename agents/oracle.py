@@ -1065,9 +1065,12 @@ def solve_case(env, case: dict, settings: OracleSettings, case_index: int = 0) -
     gains: list[float] = []  # per refinement level: how much the finer knots lowered J
     if top["chain"] is not None:  # the best restart was refined with the others
         fam, best, j_best, j_refined, gains = top["chain"]
-    elif refining:  # a candidate best (with refine_restarts already in a fine family): its
-        # intervals halved once more for the evidence, not refine_levels times (no knot creep)
-        levels = 1 if s.refine_restarts else s.refine_levels
+    elif refining:  # a candidate best: with refine_restarts, one already as fine as the
+        # refined restarts has its intervals halved once more for the evidence, not
+        # refine_levels times (no knot creep); any other gets the levels the restarts got
+        finest = (s.n_knots - 1) * 2**s.refine_levels + 1
+        fine = fam.kind == "speed" and fam.n_knots >= finest
+        levels = 1 if s.refine_restarts and fine else s.refine_levels
         fam, best, j_best, j_refined, gains = refine(fam, x_best, j_coarse,
                                                      s.seed + 7 + case_index, levels)  # fmt: skip
     info = fly_profile(env, case, best)  # the oracle's J is the env's J of the replayed profile
@@ -1459,11 +1462,6 @@ def run_oracle(
     return summary
 
 
-#: what a finer-knot level of :func:`extend_oracle` replaces in a row when it lowers J
-_PROFILE_KEYS = ("n_knots", "knot_speeds_ms", "knot_bank_deg", "reversal_speeds_ms",
-                 "profile_kind", "sequence")  # fmt: skip
-
-
 def _extend_worker(args) -> dict:
     env_spec, case, settings, i, row = args
     return extend_row(make_env(env_spec), case, settings, i, row)
@@ -1484,7 +1482,10 @@ def extend_row(env, case: dict, settings: OracleSettings, case_index: int, row: 
                 "J_restarts", "J_restarts_coarse", "restart_spread", "restarts_agree",
                 "agree_gap", "J_coarse", "reach_miss_m", "evaluations", "wall_s")  # fmt: skip
         out.update({k: v for k, v in new.items() if k not in keep})
-    out["refine_gains"] = list(row.get("refine_gains") or []) + list(new["refine_gains"])
+    before = row.get("refine_gains")
+    if before is None:  # a row older than the per-level list: its one level's gain
+        before = [] if row.get("refine_gain") is None else [row["refine_gain"]]
+    out["refine_gains"] = list(before) + list(new["refine_gains"])
     out["refine_gain"] = new["refine_gain"]
     out["J_refined"] = new["J_refined"]
     kinds = row.get("start_kinds") or ["unknown"] * len(row["J_restarts"])
@@ -1499,7 +1500,7 @@ def extend_oracle(
     folder: str | Path,
     out_dir: str | Path,
     levels: int,
-    refine_evals: int,
+    refine_evals: int | None,
     refine_sigma: float | None,
     seed: int,
     workers: int = 1,
@@ -1508,28 +1509,51 @@ def extend_oracle(
     """Add ``levels`` finer-knot levels to every case of the oracle folder ``folder`` and write
     the result to ``out_dir`` (``entry-gym oracle --extend``): the same evidence definition
     as a run with that many more ``--refine-levels`` (restarts agree; the last level gains
-    < 0.5 %), at the cost of the new levels only. The meta keeps the folder's, with
-    ``settings.refine_levels`` raised and an ``extensions`` entry (levels, budget, seed and
-    the source's ``oracle.json`` sha256), so ``--resume`` never mixes such a folder with a
-    fresh run."""
+    < 0.5 %), at the cost of the new levels only (on the best profile; with
+    ``refine_restarts`` the other restarts keep their levels). ``refine_evals`` and
+    ``refine_sigma`` default to the folder's (its finer-knot step: ``refine_sigma``, else
+    ``polish_sigma`` with polish runs, else half of ``sigma0``). The meta keeps the folder's
+    and appends an ``extensions`` entry (levels, budget, step, seed, this algorithm version
+    and the source's ``oracle.json`` sha256 when it was read), so ``--resume`` never mixes
+    such a folder with a fresh run.
+
+    Raises:
+        InputError: the folder predates algorithm version 3 (its levels were not warm-started,
+            so its profile need not be the last level's), ran no finer-knot level, or lacks
+            its cases.
+    """
     from dataclasses import replace
 
     from tqdm.auto import tqdm
 
-    rows, meta = read_oracle(folder)
+    try:
+        rows, meta = read_oracle(folder)
+    except InputError as err:
+        raise InputError(str(err).replace("--oracle", "--extend", 1)) from None
+    source_sha = oracle_sha256(folder)
+    where = f"--extend {str(folder)!r}"
+    if int(meta.get("algorithm_version", 1)) < 3:
+        version = meta.get("algorithm_version", 1)
+        raise InputError(f"{where}: written by oracle algorithm version {version}, whose "
+                         "finer-knot levels were not warm-started (its profile need not be the "
+                         "last level's); rerun it")  # fmt: skip
     cases = meta.get("cases_values") or []
-    if len(cases) < len(rows):
-        raise InputError(f"--extend {str(folder)!r}: its meta holds no case values for its rows "
-                         "(an oracle folder older than them)")  # fmt: skip
+    if any(int(r["case_index"]) >= len(cases) for r in rows):
+        raise InputError(f"{where}: its meta holds no case values for some of its rows")
     base = OracleSettings(**{k: v for k, v in (meta.get("settings") or {}).items()
                              if k in OracleSettings.__dataclass_fields__})  # fmt: skip
-    sig = base.refine_sigma if refine_sigma is None else refine_sigma
+    if base.refine_knots < 1 or base.refine_evals < 1:
+        raise InputError(f"{where}: ran no finer-knot level (--refine-evals 0); there is no "
+                         "level to continue")  # fmt: skip
+    sig = refine_sigma
+    if sig is None:
+        sig = base.refine_sigma
+        if sig is None:
+            sig = base.polish_sigma if base.polish_evals > 0 else 0.5 * base.sigma0
+    evals = base.refine_evals if refine_evals is None else refine_evals
     st = replace(base, start="oracle", start_oracle=str(folder), restarts=1, candidate_evals=0,
-                 refine_levels=levels, refine_evals=refine_evals, refine_sigma=sig, seed=seed,
-                 reach_evals=0, polish_evals=0, refine_restarts=False,
-                 refine_knots=max(base.refine_knots, 1))  # fmt: skip
-    if st.refine_evals < 1:
-        raise InputError(f"--refine-evals {refine_evals} must be >= 1 with --extend")
+                 refine_levels=levels, refine_evals=evals, refine_sigma=sig, seed=seed,
+                 reach_evals=0, polish_evals=0, refine_restarts=False)  # fmt: skip
     env_spec = meta["env"]
     jobs = [(env_spec, cases[int(r["case_index"])], st, int(r["case_index"]), r) for r in rows]
     bar = tqdm(total=len(jobs), desc="extend", unit="case", disable=not progress)
@@ -1548,12 +1572,10 @@ def extend_oracle(
                 bar.update(1)
     bar.close()
     m = dict(meta)
-    m["settings"] = {**(meta.get("settings") or {}),
-                     "refine_levels": int((meta.get("settings") or {}).get("refine_levels", 1))
-                     + levels}  # fmt: skip
     m["extensions"] = [*(meta.get("extensions") or []),
-                       {"levels": levels, "refine_evals": refine_evals, "refine_sigma": sig,
-                        "seed": seed, "source_sha256": oracle_sha256(folder)}]  # fmt: skip
+                       {"levels": levels, "refine_evals": evals, "refine_sigma": sig,
+                        "seed": seed, "algorithm_version": ALGORITHM_VERSION,
+                        "source_sha256": source_sha}]  # fmt: skip
     return write_oracle(Path(out_dir), new_rows, m)
 
 

@@ -366,14 +366,17 @@ def build_model(cfg: TrainConfig, venv, run: Path):
         if key == "policy_kwargs":
             if not isinstance(value, dict):
                 raise ConfigError("train config: algo_kwargs.policy_kwargs must be a mapping")
-            clash = sorted(set(value) & {"net_arch", "activation_fn", "log_std_init",
-                                         "ortho_init"})  # fmt: skip
+            clash = sorted(set(value) & set(pk))  # what the blocks set (lstm: for RecurrentPPO)
             if clash:
+                block_of = "lstm" if clash[0] in type(cfg.lstm).model_fields else where
                 raise ConfigError(f"train config: algo_kwargs.policy_kwargs.{clash[0]}: set it "
-                                  f"in {where}: (net_arch, activation, ...)")  # fmt: skip
+                                  f"in {block_of}: (net_arch, activation, ...)")  # fmt: skip
             pk.update(value)
             continue
-        if key not in params or key in _RESERVED:
+        if key in _RESERVED or key == "policy_kwargs":
+            raise ConfigError(f"train config: algo_kwargs.{key}: set by train itself (seed: "
+                              "the config's seed)")  # fmt: skip
+        if key not in params:
             takes = sorted(params - set(_RESERVED) - {"policy_kwargs"})
             raise ConfigError(f"train config: algo_kwargs.{key}: not a setting of {name} "
                               f"(it takes {', '.join(takes)})")  # fmt: skip

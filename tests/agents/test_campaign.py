@@ -281,3 +281,15 @@ def test_tune_on_ray(tmp_path, ray_local):
     assert main([*argv[:4], "3", *argv[5:]]) == 0  # the journal continues: one more trial
     with (out / "trials.csv").open() as fh:
         assert len(list(csv.DictReader(fh))) == 3
+
+
+def test_tune_refuses_an_algorithm_whose_settings_it_does_not_search(tmp_path):
+    """tune samples PPO's settings into ppo:; for another algorithm every trial would fail
+    (A2C has no clip_range) or train one and the same settings: refused before any trial."""
+    from agents.campaign import tune
+    from agents.config import TrainConfig
+    from entry_gym.errors import InputError
+
+    with pytest.raises(InputError, match="the config's algo is 'a2c'"):
+        tune(TrainConfig(algo="a2c"), 1, tmp_path / "t", progress=False)
+    assert not (tmp_path / "t").exists()

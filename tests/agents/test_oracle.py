@@ -991,6 +991,11 @@ def test_refine_restarts_compares_every_restart_in_the_finest_family():
     st = replace(TINY, restarts=2, max_evals=20, refine_knots=3, refine_evals=20,
                  refine_levels=2)  # fmt: skip
     plain = solve_case(env, nominal_case(), st)
+    # the default path is the search before refine_restarts existed (commit 51717a6 gave
+    # J 2.2805428954423212 from restarts 2.28575 and 3.20396, gains 0.1975 % and 0.0302 %)
+    assert plain["J"] == pytest.approx(2.2805428954423212, rel=1e-12)
+    assert plain["J_restarts"] == pytest.approx([2.2857458571273153, 3.2039596022765116],
+                                                rel=1e-12)  # fmt: skip
     row = solve_case(env, nominal_case(), replace(st, refine_restarts=True))
     assert row["J_restarts_coarse"] == plain["J_restarts"] == plain["J_restarts_coarse"]
     assert all(r <= c for r, c in zip(row["J_restarts"], row["J_restarts_coarse"], strict=True))
@@ -1016,7 +1021,7 @@ def test_extend_adds_finer_levels_and_keeps_the_restarts_evidence(tmp_path, caps
                  "--knots", "3", "--restarts", "2", "--max-evals", "20", "--refine-evals", "20",
                  "--no-progress"]) == 0  # fmt: skip
     before = (src / "oracle.json").read_bytes()
-    old = read_oracle(src)[0][0]
+    old, old_meta = (lambda rm: (rm[0][0], rm[1]))(read_oracle(src))
     out = tmp_path / "ext"
     assert main(["oracle", "--extend", str(src), "--out", str(out), "--refine-levels", "2",
                  "--refine-evals", "20", "--no-progress"]) == 0  # fmt: skip
@@ -1024,18 +1029,24 @@ def test_extend_adds_finer_levels_and_keeps_the_restarts_evidence(tmp_path, caps
     assert (src / "oracle.json").read_bytes() == before
     rows, meta = read_oracle(out)
     row = rows[0]
-    assert row["J"] <= old["J"] and len(row["refine_gains"]) == 3
-    assert row["refine_gains"][0] == old["refine_gains"][0]
+    assert len(row["refine_gains"]) == 3 and row["refine_gains"][0] == old["refine_gains"][0]
+    # warm-started levels never lose, so each is kept: 3 -> 5 knots before, then 9 and 17
+    assert old["n_knots"] == 5 and row["n_knots"] == 17
+    assert all(g >= 0.0 for g in row["refine_gains"])
+    assert row["J"] == pytest.approx(old["J"] * (1 - row["refine_gains"][1])
+                                     * (1 - row["refine_gains"][2]), rel=1e-12)  # fmt: skip
     assert row["refine_gain"] == row["refine_gains"][-1]
     assert row["J_restarts"] == old["J_restarts"] and row["start_kinds"] == old["start_kinds"]
     assert row["converged"] == evidence(row["J_restarts"], row["start_kinds"],
                                         row["refine_gain"])["converged"]  # fmt: skip
     assert row["evaluations"] > old["evaluations"]
-    assert row["n_knots"] in (old["n_knots"], 2 * old["n_knots"] - 1, 4 * old["n_knots"] - 3)
     env = make_env(meta["env"])
     assert fly_profile(env, nominal_case(), profile_of(row))["J"] == row["J"]
-    assert meta["settings"]["refine_levels"] == 3 and meta["extensions"][0]["levels"] == 2
-    assert meta["extensions"][0]["source_sha256"] == oracle_sha256(src)
+    assert meta["settings"] == old_meta["settings"]
+    ext = meta["extensions"][0]
+    assert ext["levels"] == 2 and ext["refine_evals"] == 20 and ext["algorithm_version"] == 3
+    assert ext["refine_sigma"] == 0.125  # the source's step: half of sigma0 without polish
+    assert ext["source_sha256"] == oracle_sha256(src)
     # a fresh run with the same settings is another run: --resume into it is refused
     rc = main(["oracle", "--env", "EntryGuidance-v0", "--cases", str(NOMINAL), "--out", str(out),
                "--knots", "3", "--restarts", "2", "--max-evals", "20", "--refine-evals", "20",
@@ -1043,9 +1054,45 @@ def test_extend_adds_finer_levels_and_keeps_the_restarts_evidence(tmp_path, caps
     assert rc == 2 and "differ from this command's" in capsys.readouterr().err
     for flags, msg in ((["--env", "EntryGuidance-v0"], "leave out --env"),
                        (["--n-cases", "1"], "leave out --n-cases"),
+                       (["--knots", "4"], "--knots does not apply with --extend"),
+                       (["--on-target"], "--on-target does not apply with --extend"),
                        (["--refine-levels", "0"], "--refine-levels 0 must be")):  # fmt: skip
         rc = main(["oracle", "--extend", str(src), "--out", str(tmp_path / "x"), *flags,
                    "--no-progress"])  # fmt: skip
         assert rc == 2 and msg in capsys.readouterr().err
     rc = main(["oracle", "--extend", str(src), "--out", str(src), "--force", "--no-progress"])
     assert rc == 2 and "--out must differ" in capsys.readouterr().err
+
+
+def test_extend_takes_the_source_step_and_refuses_folders_it_cannot_continue(tmp_path):
+    """The extension's step defaults to the source's finer-knot step (with polish runs the
+    polish step), a row older than the per-level gains keeps its one gain first, and a folder
+    of an algorithm version before warm-started levels, or one that ran no level, is refused."""
+    from agents.oracle import extend_oracle, extend_row, run_oracle
+
+    st = replace(TINY, restarts=1, max_evals=12, refine_knots=3, refine_evals=8,
+                 polish_evals=8, polish_sigma=0.03)  # fmt: skip
+    src = tmp_path / "src"
+    run_oracle("EntryGuidance-v0", [nominal_case()], st, src, progress=False)
+    out = tmp_path / "out"
+    extend_oracle(src, out, 1, None, None, seed=5, progress=False)
+    ext = read_oracle(out)[1]["extensions"][0]
+    assert ext["refine_sigma"] == 0.03 and ext["refine_evals"] == 8
+    rows, meta = read_oracle(src)
+    old = dict(rows[0])
+    old.pop("refine_gains")  # as a folder older than the list stores it
+    env = make_env("EntryGuidance-v0")
+    ext_st = replace(st, start="oracle", start_oracle=str(src), restarts=1, candidate_evals=0,
+                     polish_evals=0, refine_sigma=0.03)  # fmt: skip
+    row = extend_row(env, nominal_case(), ext_st, 0, old)
+    assert row["refine_gains"][0] == rows[0]["refine_gain"] and len(row["refine_gains"]) == 2
+    data = json.loads((src / "oracle.json").read_text())
+    data["meta"]["algorithm_version"] = 2
+    (src / "oracle.json").write_text(json.dumps(data))
+    with pytest.raises(InputError, match="algorithm version 2, whose finer-knot levels"):
+        extend_oracle(src, tmp_path / "o2", 1, None, None, seed=0, progress=False)
+    data["meta"]["algorithm_version"] = 3
+    data["meta"]["settings"]["refine_evals"] = 0
+    (src / "oracle.json").write_text(json.dumps(data))
+    with pytest.raises(InputError, match="ran no finer-knot level"):
+        extend_oracle(src, tmp_path / "o3", 1, None, None, seed=0, progress=False)

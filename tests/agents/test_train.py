@@ -493,10 +493,8 @@ def test_other_algorithms_train_resume_and_load(algo, tmp_path):
     }
     cfg = tiny_config(**extra)
     cfg["ppo"] = {"n_steps": 32, "net_arch": [8]}
-    if algo in ("ppo", "recurrent_ppo", "trpo"):  # A2C has neither
+    if algo in ("recurrent_ppo", "trpo"):  # A2C has neither a batch size nor epochs
         cfg["ppo"].update({"batch_size": 32, **({} if algo == "trpo" else {"n_epochs": 1})})
-    if algo == "crossq":  # no target network: no tau
-        cfg["off_policy"]["tau"] = 0.005
     (tmp_path / "c.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
     run = tmp_path / "run"
     argv = ["train", "--config", str(tmp_path / "c.yaml"), "--timesteps", "128"]
@@ -663,6 +661,14 @@ def test_settings_an_algorithm_does_not_take_are_refused_and_algo_kwargs_pass_th
         build(algo="tqc", algo_kwargs={"gamma": 0.9})
     with pytest.raises(ConfigError, match=r"policy_kwargs\.net_arch: set it in off_policy"):
         build(algo="tqc", algo_kwargs={"policy_kwargs": {"net_arch": [4]}})
+    with pytest.raises(ConfigError, match=r"policy_kwargs\.lstm_hidden_size: set it in lstm"):
+        build(algo="recurrent_ppo", ppo={"n_steps": 64},
+              algo_kwargs={"policy_kwargs": {"lstm_hidden_size": 4}})  # fmt: skip
+    with pytest.raises(ConfigError, match=r"algo_kwargs\.seed: set by train itself"):
+        build(algo="sac", algo_kwargs={"seed": 3})
+    sac = build(algo="sac", off_policy={"net_arch": [8]},  # SAC's own log-std (gSDE) passes
+                algo_kwargs={"use_sde": True, "policy_kwargs": {"log_std_init": -2.0}})  # fmt: skip
+    assert sac.use_sde and float(sac.policy.actor.log_std.detach().mean()) == -2.0
     model = build(algo="tqc", off_policy={"net_arch": [8]},
                   algo_kwargs={"top_quantiles_to_drop_per_net": 3,
                                "policy_kwargs": {"n_quantiles": 7}})  # fmt: skip
