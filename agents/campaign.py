@@ -728,6 +728,10 @@ def tune(cfg, n_trials: int, out_dir: str | Path, backend: str = "serial",
     import yaml
     from tqdm.auto import tqdm
 
+    if cfg.algo not in ("ppo", "recurrent_ppo"):
+        raise InputError(f"entry-gym tune searches PPO's settings (ppo:); the config's algo is "
+                         f"{cfg.algo!r}: use algo ppo or recurrent_ppo, or RL Zoo's "
+                         "hyperparameter search for the others")  # fmt: skip
     try:
         import optuna
         from optuna.storages import JournalStorage
@@ -736,10 +740,6 @@ def tune(cfg, n_trials: int, out_dir: str | Path, backend: str = "serial",
         raise InputError("entry-gym tune needs Optuna: pip install -e '.[ray]'") from None
     if n_trials < 1:
         raise InputError(f"--trials {n_trials} must be >= 1")
-    if cfg.algo not in ("ppo", "recurrent_ppo"):
-        raise InputError(f"entry-gym tune searches PPO's settings (ppo:); the config's algo is "
-                         f"{cfg.algo!r}: use algo ppo or recurrent_ppo, or RL Zoo's "
-                         "hyperparameter search for the others")  # fmt: skip
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     optuna.logging.set_verbosity(optuna.logging.WARNING)

@@ -396,13 +396,19 @@ def _oracle_extend(args: argparse.Namespace) -> int:
         raise InputError(f"--workers {args.workers} must be >= 1")
     if args.refine_levels < 1:
         raise InputError(f"--refine-levels {args.refine_levels} must be an integer >= 1")
+    if args.refine_evals is not None and args.refine_evals < 1:
+        raise InputError(f"--refine-evals {args.refine_evals} must be an integer >= 1 with "
+                         "--extend (each new level runs that many candidates)")  # fmt: skip
+    src = Path(args.extend)
+    if src.is_file() and src.name == "oracle.json":  # the folder, however it was named
+        args.extend = src = src.parent
     try:
         read_oracle(args.extend)  # a bad DIR fails before any work
     except InputError as err:
         raise InputError(str(err).replace("--oracle", "--extend", 1)) from None
     out = Path(args.out)
     check_out_dir("--out", out)
-    if out.resolve() == Path(args.extend).resolve():
+    if out.resolve() == src.resolve():
         raise InputError("--out must differ from --extend DIR (the source stays as it is)")
     check_target(out, args.force)
     t0 = time.perf_counter()

@@ -8,10 +8,11 @@ configs use so that they work from the installed package too.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
 from entry_gym.config import EnvConfig, _Model, _rng, load_config, read_yaml, register_kind
 
@@ -119,6 +120,7 @@ class InitFromConfig(_Model):
 ON_POLICY_ALGOS = ("ppo", "recurrent_ppo", "a2c", "trpo")
 OFF_POLICY_ALGOS = ("sac", "td3", "ddpg", "tqc", "crossq")
 AlgoName = Literal["ppo", "recurrent_ppo", "a2c", "trpo", "sac", "td3", "ddpg", "tqc", "crossq"]
+_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")  # what algo_kwargs reads as a number
 
 
 class TrainConfig(_Model):
@@ -142,15 +144,8 @@ class TrainConfig(_Model):
         as the number."""
 
         def plain(x, where):
-            if isinstance(x, str):
-                try:
-                    return (
-                        float(x)
-                        if x.strip().lower() not in ("nan", "inf", "-inf", "infinity")
-                        else x
-                    )
-                except ValueError:
-                    return x
+            if isinstance(x, str):  # a decimal number's spelling only (no inf, nan, 1_000)
+                return float(x) if _NUMBER.fullmatch(x.strip()) else x
             if x is None or isinstance(x, bool | int | float):
                 return x
             if isinstance(x, list):
@@ -176,6 +171,26 @@ class TrainConfig(_Model):
     init_from: InitFromConfig | None = None
     eval_cases_path: str | None = None
     checkpoint_every_timesteps: int = _rng(1, 10**9, default=100000)
+
+    @model_validator(mode="after")
+    def _no_unused_block(self) -> TrainConfig:
+        """A settings block the algorithm never reads (``ppo:`` for an off-policy one,
+        ``off_policy:`` for an on-policy one, ``lstm:`` but for recurrent_ppo) must stay at
+        its defaults: a value there would be silently ignored."""
+        on = self.algo in ON_POLICY_ALGOS
+        takes = "ppo:" if on else "off_policy:"
+        if self.algo == "recurrent_ppo":
+            takes += " and lstm:"
+        for block, used in (("ppo", on), ("off_policy", not on),
+                            ("lstm", self.algo == "recurrent_ppo")):  # fmt: skip
+            if used:
+                continue
+            value, default = getattr(self, block), type(getattr(self, block))()
+            for name in type(value).model_fields:
+                if getattr(value, name) != getattr(default, name):
+                    raise ValueError(f"{block}.{name}: algo {self.algo} does not read {block}: "
+                                     f"(it takes {takes}); remove it")  # fmt: skip
+        return self
 
     @classmethod
     def resolve_references(cls, data: dict, path: Path) -> dict:

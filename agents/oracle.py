@@ -139,7 +139,8 @@ class OracleSettings:
     levels before the restarts are compared (agreement judged in the finest family, where a
     candidate from an earlier oracle already is; ``J_restarts`` then holds the refined J and
     ``J_restarts_coarse`` the J before the levels; the evidence gain is the best restart's
-    last level; a candidate that stays best is refined by one level only);
+    last level; a candidate that stays best, a knots-over-speed profile at least as fine
+    as the refined restarts, is refined by one level only, any other by ``refine_levels``);
     ``refine_sigma``: the initial step of the finer-knot run on [0, 1] (None: ``polish_sigma``
     with polish runs, else half of ``sigma0``); ``on_target``: in the range variants, every
     candidate of a J search over all coordinates (not the reversal-only stage, not the miss
@@ -1068,8 +1069,9 @@ def solve_case(env, case: dict, settings: OracleSettings, case_index: int = 0) -
     elif refining:  # a candidate best: with refine_restarts, one already as fine as the
         # refined restarts has its intervals halved once more for the evidence, not
         # refine_levels times (no knot creep); any other gets the levels the restarts got
-        finest = (s.n_knots - 1) * 2**s.refine_levels + 1
-        fine = fam.kind == "speed" and fam.n_knots >= finest
+        fine = fam.kind == "speed" and fam.n_knots >= refined_knots(
+            s.n_knots, s.refine_knots, s.refine_levels
+        )
         levels = 1 if s.refine_restarts and fine else s.refine_levels
         fam, best, j_best, j_refined, gains = refine(fam, x_best, j_coarse,
                                                      s.seed + 7 + case_index, levels)  # fmt: skip
@@ -1341,6 +1343,8 @@ def oracle_markdown(summary: dict, meta: dict) -> str:
         f"Settings: {json.dumps(meta.get('settings'))}",
         "",
     ]
+    for ext in meta.get("extensions") or []:  # entry-gym oracle --extend, after the settings
+        lines += [f"Extended (--extend): {json.dumps(ext)}", ""]
     return "\n".join(lines) + "\n"
 
 
@@ -1462,6 +1466,16 @@ def run_oracle(
     return summary
 
 
+def refined_knots(n_knots: int, refine_knots: int, levels: int) -> int:
+    """Speed knots after ``levels`` finer-knot levels from ``n_knots``: the first adds
+    ``refine_knots``, each later one halves every interval (k -> 2k - 1), as in
+    :func:`solve_case`."""
+    k = n_knots
+    for level in range(levels):
+        k += refine_knots if level == 0 else k - 1
+    return k
+
+
 def _extend_worker(args) -> dict:
     env_spec, case, settings, i, row = args
     return extend_row(make_env(env_spec), case, settings, i, row)
@@ -1477,7 +1491,10 @@ def extend_row(env, case: dict, settings: OracleSettings, case_index: int, row: 
     ``refine_gain`` (the evidence) is the last one, ``converged`` is recomputed."""
     new = solve_case(env, case, settings, case_index)
     out = dict(row)
-    if new["J"] < row["J"]:
+    # the new row starts from the row's own profile, so it is never worse but for the last
+    # bits of the replay (the profile's round trip through its family, another CPU): a tie
+    # within 1e-9 takes the finer family, as a tie does inside the levels
+    if new["J"] <= row["J"] + 1e-9 * abs(row["J"]):
         keep = ("case_index", "start_kinds", "J_starts", "J_policies", "best_start",
                 "J_restarts", "J_restarts_coarse", "restart_spread", "restarts_agree",
                 "agree_gap", "J_coarse", "reach_miss_m", "evaluations", "wall_s")  # fmt: skip

@@ -85,6 +85,11 @@ def algorithm_class(name: str, source: str = "algorithm"):
         raise InputError(
             f"{source}: algorithm {key} needs the package {pkg!r} (pip install {pkg})"
         ) from None
+    except AttributeError:  # an older release without it (CrossQ: sb3-contrib >= 2.4)
+        raise InputError(
+            f"{source}: algorithm {key} is not in the installed {pkg!r}; upgrade it "
+            f"(pip install -U {pkg})"
+        ) from None
 
 
 ALLOWED = (

@@ -305,7 +305,7 @@ def _block_kwargs(block, cls, where: str) -> dict:
     """The constructor keywords of ``cls`` that the settings block ``block`` gives (its
     values, None meaning the algorithm's own default); a setting away from its default that
     ``cls`` does not take is a ConfigError (it would be silently ignored)."""
-    params = set(inspect.signature(cls.__init__).parameters)
+    params = _constructor_params(cls)
     default = type(block)()
     kw = {}
     for name, value in block.model_dump().items():
@@ -320,9 +320,15 @@ def _block_kwargs(block, cls, where: str) -> dict:
     return kw
 
 
-def _check_policy_setting(block, key: str, applies: bool, algo: str, where: str) -> None:
+def _constructor_params(cls) -> set[str]:
+    """The keyword names of ``cls``'s constructor (without ``self``)."""
+    return set(inspect.signature(cls.__init__).parameters) - {"self"}
+
+
+def _check_policy_setting(block, key: str, applies: bool, algo: str, where: str,
+                          why: str) -> None:  # fmt: skip
     if not applies and getattr(block, key) != getattr(type(block)(), key):
-        raise ConfigError(f"train config: {where}.{key}: {algo} does not use it")
+        raise ConfigError(f"train config: {where}.{key}: not applied for {algo} ({why})")
 
 
 def build_model(cfg: TrainConfig, venv, run: Path):
@@ -354,14 +360,15 @@ def build_model(cfg: TrainConfig, venv, run: Path):
             pk.update(cfg.lstm.model_dump())
     else:
         noisy = cfg.algo in ("td3", "ddpg")  # deterministic actors explore by action noise
-        _check_policy_setting(block, "action_noise_std", noisy, name, where)
+        why = "only td3 and ddpg, deterministic actors, get action noise; the others explore"
+        _check_policy_setting(block, "action_noise_std", noisy, name, where, why + " by sampling")
         if noisy and block.action_noise_std > 0:
             from stable_baselines3.common.noise import NormalActionNoise
 
             n = venv.action_space.shape[0]
             kw["action_noise"] = NormalActionNoise(np.zeros(n),
                                                    block.action_noise_std * np.ones(n))  # fmt: skip
-    params = set(inspect.signature(cls.__init__).parameters)
+    params = _constructor_params(cls)
     for key, value in cfg.algo_kwargs.items():
         if key == "policy_kwargs":
             if not isinstance(value, dict):
@@ -381,13 +388,17 @@ def build_model(cfg: TrainConfig, venv, run: Path):
             raise ConfigError(f"train config: algo_kwargs.{key}: not a setting of {name} "
                               f"(it takes {', '.join(takes)})")  # fmt: skip
         if key in kw:
-            raise ConfigError(f"train config: algo_kwargs.{key}: already set by {where}.{key}")
+            raise ConfigError(f"train config: algo_kwargs.{key}: already set by {where}.{key} "
+                              f"(set it there)")  # fmt: skip
         kw[key] = value
     policy = "MlpLstmPolicy" if cfg.algo == "recurrent_ppo" else "MlpPolicy"
-    try:
+    try:  # cross-setting checks of the algorithm (PPO: n_steps * n_envs > 1, ...)
         return cls(policy, venv, policy_kwargs=pk, **kw, **common)
     except (TypeError, ValueError, AssertionError) as err:
-        raise ConfigError(f"train config: {name} refused its settings ({err})") from None
+        given = ", ".join(f"algo_kwargs.{k}" for k in cfg.algo_kwargs) or f"the {where}: block"
+        raise ConfigError(
+            f"train config: {name} refused its settings with {given} ({err})"
+        ) from None
 
 
 def read_init_policy(init):

@@ -1047,6 +1047,7 @@ def test_extend_adds_finer_levels_and_keeps_the_restarts_evidence(tmp_path, caps
     assert ext["levels"] == 2 and ext["refine_evals"] == 20 and ext["algorithm_version"] == 3
     assert ext["refine_sigma"] == 0.125  # the source's step: half of sigma0 without polish
     assert ext["source_sha256"] == oracle_sha256(src)
+    assert f'"source_sha256": "{ext["source_sha256"]}"' in (out / "summary.md").read_text()
     # a fresh run with the same settings is another run: --resume into it is refused
     rc = main(["oracle", "--env", "EntryGuidance-v0", "--cases", str(NOMINAL), "--out", str(out),
                "--knots", "3", "--restarts", "2", "--max-evals", "20", "--refine-evals", "20",
@@ -1056,12 +1057,17 @@ def test_extend_adds_finer_levels_and_keeps_the_restarts_evidence(tmp_path, caps
                        (["--n-cases", "1"], "leave out --n-cases"),
                        (["--knots", "4"], "--knots does not apply with --extend"),
                        (["--on-target"], "--on-target does not apply with --extend"),
-                       (["--refine-levels", "0"], "--refine-levels 0 must be")):  # fmt: skip
+                       (["--refine-levels", "0"], "--refine-levels 0 must be"),
+                       (["--refine-evals", "0"], "--refine-evals 0 must be")):  # fmt: skip
         rc = main(["oracle", "--extend", str(src), "--out", str(tmp_path / "x"), *flags,
                    "--no-progress"])  # fmt: skip
         assert rc == 2 and msg in capsys.readouterr().err
     rc = main(["oracle", "--extend", str(src), "--out", str(src), "--force", "--no-progress"])
     assert rc == 2 and "--out must differ" in capsys.readouterr().err
+    rc = main(["oracle", "--extend", str(src / "oracle.json"), "--out", str(src), "--force",
+               "--no-progress"])  # fmt: skip
+    assert rc == 2 and "--out must differ" in capsys.readouterr().err
+    assert (src / "oracle.json").read_bytes() == before
 
 
 def test_extend_takes_the_source_step_and_refuses_folders_it_cannot_continue(tmp_path):
@@ -1096,3 +1102,61 @@ def test_extend_takes_the_source_step_and_refuses_folders_it_cannot_continue(tmp
     (src / "oracle.json").write_text(json.dumps(data))
     with pytest.raises(InputError, match="ran no finer-knot level"):
         extend_oracle(src, tmp_path / "o3", 1, None, None, seed=0, progress=False)
+
+
+def test_refined_knot_count_follows_the_levels():
+    """The first level adds ``refine_knots``, each later one halves every interval."""
+    from agents.oracle import refined_knots
+
+    assert refined_knots(6, 5, 0) == 6
+    assert [refined_knots(6, 5, n) for n in (1, 2, 3)] == [11, 21, 41]
+    assert [refined_knots(6, 3, n) for n in (1, 2)] == [9, 17]  # not (6 - 1) * 4 + 1
+
+
+def test_refine_restarts_refines_a_candidate_best_once(tmp_path):
+    """With ``refine_restarts`` a candidate start (an earlier oracle's profile) that stays best
+    and is already as fine as the refined restarts gets one finer level, not
+    ``refine_levels``; without the setting it gets them all."""
+    from agents.oracle import run_oracle
+
+    src_st = replace(TINY, n_knots=4, max_evals=40, refine_knots=2, refine_evals=20,
+                     refine_levels=2)  # fmt: skip
+    src = tmp_path / "src"
+    run_oracle("EntryGuidance-v0", [nominal_case()], src_st, src, progress=False)
+    assert read_oracle(src)[0][0]["n_knots"] == 11  # 4 -> 6 -> 11
+    env = make_env("EntryGuidance-v0")
+    st = replace(src_st, start="oracle,random", start_oracle=str(src), restarts=2, max_evals=10,
+                 candidate_evals=0, refine_evals=4)  # fmt: skip
+    rows = {on: solve_case(env, nominal_case(), replace(st, refine_restarts=on))
+            for on in (True, False)}  # fmt: skip
+    for row in rows.values():
+        assert row["best_start"] == "oracle"
+    assert rows[True]["n_knots"] == 21 and len(rows[True]["refine_gains"]) == 1
+    assert rows[False]["n_knots"] == 41 and len(rows[False]["refine_gains"]) == 2
+
+
+def test_extend_takes_the_finer_family_on_a_replay_tie(monkeypatch):
+    """A level that finds nothing better returns the row's own profile, re-flown: its J may
+    differ from the stored one in the last bits. The extension then takes the finer family
+    (as a tie inside the levels does), so a later extension continues from it; a new J
+    clearly above the stored one keeps the row."""
+    import agents.oracle as oracle_module
+
+    row = {"case_index": 0, "J": 2.5, "n_knots": 21, "refine_gains": [0.01, 0.004],
+           "refine_gain": 0.004, "J_restarts": [2.5, 2.51], "start_kinds": ["random", "random"],
+           "evaluations": 100, "wall_s": 1.0, "J_refined": 2.5}  # fmt: skip
+    for j_new, knots in ((2.5 * (1 + 1e-13), 41), (2.5 * (1 + 1e-6), 21)):
+        fake = {
+            "case_index": 0,
+            "J": j_new,
+            "n_knots": 41,
+            "refine_gains": [0.0],
+            "refine_gain": 0.0,
+            "J_refined": j_new,
+            "evaluations": 10,
+            "wall_s": 0.5,
+        }
+        monkeypatch.setattr(oracle_module, "solve_case", lambda *a, f=fake: dict(f))
+        out = oracle_module.extend_row(None, {}, TINY, 0, row)
+        assert out["n_knots"] == knots
+        assert out["refine_gains"] == [0.01, 0.004, 0.0] and out["evaluations"] == 110

@@ -495,6 +495,10 @@ def test_other_algorithms_train_resume_and_load(algo, tmp_path):
     cfg["ppo"] = {"n_steps": 32, "net_arch": [8]}
     if algo in ("recurrent_ppo", "trpo"):  # A2C has neither a batch size nor epochs
         cfg["ppo"].update({"batch_size": 32, **({} if algo == "trpo" else {"n_epochs": 1})})
+    on_policy = algo in ("recurrent_ppo", "a2c", "trpo")
+    cfg.pop("off_policy" if on_policy else "ppo")  # a block the algorithm never reads is refused
+    if algo != "recurrent_ppo":
+        cfg.pop("lstm")
     (tmp_path / "c.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
     run = tmp_path / "run"
     argv = ["train", "--config", str(tmp_path / "c.yaml"), "--timesteps", "128"]
@@ -644,7 +648,11 @@ def test_settings_an_algorithm_does_not_take_are_refused_and_algo_kwargs_pass_th
         from stable_baselines3.common.env_util import make_vec_env
         from stable_baselines3.common.vec_env import DummyVecEnv
 
-        cfg = load_train_config(write_config(tmp_path / "a.yaml", **extra))
+        raw = tiny_config(**extra)
+        if raw.get("algo") in ("sac", "td3", "ddpg", "tqc", "crossq"):
+            raw.pop("ppo")  # the off-policy algorithms read off_policy: only
+        (tmp_path / "a.yaml").write_text(yaml.safe_dump(raw, sort_keys=False))
+        cfg = load_train_config(tmp_path / "a.yaml")
         venv = make_vec_env(make_env, n_envs=1, seed=0, env_kwargs={"config": cfg.env},
                             vec_env_cls=DummyVecEnv)  # fmt: skip
         return build_model(cfg, venv, tmp_path)
@@ -653,7 +661,7 @@ def test_settings_an_algorithm_does_not_take_are_refused_and_algo_kwargs_pass_th
         build(algo="a2c", ppo={"clip_range": 0.1})
     with pytest.raises(ConfigError, match=r"off_policy\.tau: CrossQ has no tau"):
         build(algo="crossq", off_policy={"tau": 0.01})
-    with pytest.raises(ConfigError, match=r"off_policy\.action_noise_std: SAC does not use it"):
+    with pytest.raises(ConfigError, match=r"off_policy\.action_noise_std: not applied for SAC"):
         build(algo="sac", off_policy={"action_noise_std": 0.3})
     with pytest.raises(ConfigError, match=r"algo_kwargs\.n_quantile: not a setting of TQC"):
         build(algo="tqc", algo_kwargs={"n_quantile": 5})
@@ -676,3 +684,31 @@ def test_settings_an_algorithm_does_not_take_are_refused_and_algo_kwargs_pass_th
     assert model.policy.critic.quantiles_total == 7 * model.policy.critic.n_critics
     trpo = build(algo="trpo", ppo={"n_steps": 64})  # None leaves TRPO's own target_kl
     assert trpo.target_kl == 0.01 and trpo.gamma == 0.999
+    with pytest.raises(ConfigError, match=r"algo_kwargs\.self: not a setting of SAC"):
+        build(algo="sac", algo_kwargs={"self": 1})
+    with pytest.raises(ConfigError, match=r"SAC refused its settings with algo_kwargs\.ent_coef"):
+        build(algo="sac", algo_kwargs={"ent_coef": "lots"})
+
+
+def test_a_block_the_algorithm_never_reads_is_refused(tmp_path, capsys):
+    """ppo: settings with an off-policy algorithm (or off_policy: with an on-policy one, lstm:
+    with anything but recurrent_ppo) would be ignored: the config is refused, naming the
+    field; algo_kwargs reads a number's spelling as a number and leaves other strings."""
+    from agents.config import TrainConfig
+
+    for algo, extra, field in (("sac", {"ppo": {"learning_rate": 1e-4}}, "ppo.learning_rate"),
+                               ("ppo", {"off_policy": {"tau": 0.01}}, "off_policy.tau"),
+                               ("a2c", {"lstm": {"lstm_hidden_size": 8}},
+                                "lstm.lstm_hidden_size")):  # fmt: skip
+        cfg = tiny_config(algo=algo, **extra)
+        if algo == "sac":
+            cfg["ppo"] = {"learning_rate": 1e-4}
+        (tmp_path / "c.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+        rc = main(["train", "--config", str(tmp_path / "c.yaml"), "--out", str(tmp_path / "r"),
+                   "--no-progress"])  # fmt: skip
+        err = capsys.readouterr().err
+        assert rc == 2 and f"{field}: algo {algo} does not read" in err
+        assert not (tmp_path / "r").exists()
+    kw = TrainConfig(algo="sac", algo_kwargs={"a": "1e-5", "b": "inf", "c": "1_000",
+                                              "d": "+inf", "e": "-.5"}).algo_kwargs  # fmt: skip
+    assert kw == {"a": 1e-5, "b": "inf", "c": "1_000", "d": "+inf", "e": -0.5}

@@ -12,12 +12,15 @@ Bit for bit holds on the machine the reference was made on. Another CPU's libm a
 kernels round a few last bits differently (an AMD EPYC: J and the miss agree to 1e-14, the
 hash does not), so the hash is compared only where the step count and every number agree
 bit for bit; elsewhere the numbers are held to 1e-11 relative and the step count exactly.
+A change meant to keep every bit (a refactoring of the kernels) is checked with
+``ENTRY_GYM_BITWISE=1`` set on the reference machine: the hash is then always compared.
 """
 
 from __future__ import annotations
 
 import copy
 import hashlib
+import os
 import pickle
 from pathlib import Path
 
@@ -83,7 +86,8 @@ def test_episodes_are_bit_identical_to_the_reference(cases, policy):
     env = EntryGuidanceRangeV1Env(make_v1_config())
     got = [_fly(env, c, ACTIONS[policy]) for c in cases]
     ref = [tuple(r) for r in REFERENCE[policy]]
-    if all(g[1:] == r[1:] for g, r in zip(got, ref, strict=True)):  # the reference machine
+    bitwise = os.environ.get("ENTRY_GYM_BITWISE") == "1"
+    if bitwise or all(g[1:] == r[1:] for g, r in zip(got, ref, strict=True)):
         assert got == ref
     else:  # another CPU: the same episodes to the last few bits
         for g, r in zip(got, ref, strict=True):
