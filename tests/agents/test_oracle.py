@@ -416,9 +416,10 @@ def test_shipped_oracles_match_their_cases_and_replay(name):
     assert oracle_for_cases(folder, cases) == rows
     info = fly_profile(make_env(meta["env"]), cases[0], profile_of(rows[0]))
     assert info["J"] == pytest.approx(rows[0]["J"], rel=1e-9)
-    for r in rows:  # a start is a candidate: no case above its best start or restart
-        if "J_starts" in r:
-            assert r["J"] <= min(r["J_starts"]) and r["J"] <= min(r["J_restarts"])
+    for r in rows:  # a start is a candidate: no case above its best start or restart (but
+        if "J_starts" in r:  # for the replay's last bits, which --extend ties within 1e-9)
+            bound = min(*r["J_starts"], *r["J_restarts"]) * (1 + 1e-9)
+            assert r["J"] <= bound
 
 
 def test_shipped_v1_oracle_is_below_the_informed_pc():
