@@ -400,16 +400,17 @@ def _oracle_extend(args: argparse.Namespace) -> int:
         raise InputError(f"--refine-evals {args.refine_evals} must be an integer >= 1 with "
                          "--extend (each new level runs that many candidates)")  # fmt: skip
     src = Path(args.extend)
-    if src.is_file() and src.name == "oracle.json":  # the folder, however it was named
-        args.extend = src = src.parent
+    if src.is_file():  # an oracle file: its folder is what --out must not replace
+        src = src.parent
     try:
         read_oracle(args.extend)  # a bad DIR fails before any work
     except InputError as err:
         raise InputError(str(err).replace("--oracle", "--extend", 1)) from None
     out = Path(args.out)
     check_out_dir("--out", out)
-    if out.resolve() == src.resolve():
-        raise InputError("--out must differ from --extend DIR (the source stays as it is)")
+    if src.resolve().is_relative_to(out.resolve()):  # DIR itself, or a folder holding it
+        raise InputError("--out must differ from --extend DIR and not hold it (the source "
+                         "stays as it is)")  # fmt: skip
     check_target(out, args.force)
     t0 = time.perf_counter()
     with staged_dir(out, force=args.force, kind="oracle", command=_command(args)) as tmp:

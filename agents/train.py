@@ -395,7 +395,7 @@ def build_model(cfg: TrainConfig, venv, run: Path):
     try:  # cross-setting checks of the algorithm (PPO: n_steps * n_envs > 1, ...)
         return cls(policy, venv, policy_kwargs=pk, **kw, **common)
     except (TypeError, ValueError, AssertionError) as err:
-        given = ", ".join(f"algo_kwargs.{k}" for k in cfg.algo_kwargs) or f"the {where}: block"
+        given = ", ".join([f"the {where}: block", *(f"algo_kwargs.{k}" for k in cfg.algo_kwargs)])
         raise ConfigError(
             f"train config: {name} refused its settings with {given} ({err})"
         ) from None

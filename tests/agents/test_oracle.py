@@ -1065,9 +1065,10 @@ def test_extend_adds_finer_levels_and_keeps_the_restarts_evidence(tmp_path, caps
         assert rc == 2 and msg in capsys.readouterr().err
     rc = main(["oracle", "--extend", str(src), "--out", str(src), "--force", "--no-progress"])
     assert rc == 2 and "--out must differ" in capsys.readouterr().err
-    rc = main(["oracle", "--extend", str(src / "oracle.json"), "--out", str(src), "--force",
-               "--no-progress"])  # fmt: skip
-    assert rc == 2 and "--out must differ" in capsys.readouterr().err
+    for target in (src, tmp_path):  # DIR given as its file; a folder holding DIR
+        rc = main(["oracle", "--extend", str(src / "oracle.json"), "--out", str(target),
+                   "--force", "--no-progress"])  # fmt: skip
+        assert rc == 2 and "--out must differ" in capsys.readouterr().err
     assert (src / "oracle.json").read_bytes() == before
 
 

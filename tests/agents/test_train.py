@@ -686,7 +686,10 @@ def test_settings_an_algorithm_does_not_take_are_refused_and_algo_kwargs_pass_th
     assert trpo.target_kl == 0.01 and trpo.gamma == 0.999
     with pytest.raises(ConfigError, match=r"algo_kwargs\.self: not a setting of SAC"):
         build(algo="sac", algo_kwargs={"self": 1})
-    with pytest.raises(ConfigError, match=r"SAC refused its settings with algo_kwargs\.ent_coef"):
+    with pytest.raises(
+        ConfigError,
+        match=r"SAC refused its settings with the off_policy: block, algo_kwargs\.ent_coef",
+    ):
         build(algo="sac", algo_kwargs={"ent_coef": "lots"})
 
 
