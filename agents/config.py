@@ -123,6 +123,12 @@ AlgoName = Literal["ppo", "recurrent_ppo", "a2c", "trpo", "sac", "td3", "ddpg", 
 _NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")  # what algo_kwargs reads as a number
 
 
+def changed_fields(block: _Model) -> list[str]:
+    """The fields of a settings block set away from the block's defaults, in field order."""
+    default = type(block)()
+    return [n for n in type(block).model_fields if getattr(block, n) != getattr(default, n)]
+
+
 class TrainConfig(_Model):
     """A training run: ``algo`` (``ppo`` default; the on-policy ``ppo``, ``recurrent_ppo`` (+
     ``lstm``), ``a2c`` and ``trpo`` take their settings from ``ppo:``, the off-policy ``sac``,
@@ -185,11 +191,10 @@ class TrainConfig(_Model):
                             ("lstm", self.algo == "recurrent_ppo")):  # fmt: skip
             if used:
                 continue
-            value, default = getattr(self, block), type(getattr(self, block))()
-            for name in type(value).model_fields:
-                if getattr(value, name) != getattr(default, name):
-                    raise ValueError(f"{block}.{name}: algo {self.algo} does not read {block}: "
-                                     f"(it takes {takes}); remove it")  # fmt: skip
+            changed = changed_fields(getattr(self, block))
+            if changed:
+                raise ValueError(f"{block}.{changed[0]}: algo {self.algo} does not read "
+                                 f"{block}: (it takes {takes}); remove it")  # fmt: skip
         return self
 
     @classmethod

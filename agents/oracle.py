@@ -186,6 +186,13 @@ class OracleSettings:
     on_target: bool = False
     refine_restarts: bool = False
 
+    def finer_sigma(self) -> float:
+        """The initial step of the finer-knot levels on [0, 1]: ``refine_sigma``, else
+        ``polish_sigma`` with polish runs, else half of ``sigma0``."""
+        if self.refine_sigma is not None:
+            return self.refine_sigma
+        return self.polish_sigma if self.polish_evals > 0 else 0.5 * self.sigma0
+
     def __post_init__(self) -> None:
         for key, lo in (("n_knots", 2), ("n_reversals", 0), ("restarts", 1), ("max_evals", 10),
                         ("refine_knots", 0), ("refine_evals", 0), ("reach_evals", 0),
@@ -1031,9 +1038,7 @@ def solve_case(env, case: dict, settings: OracleSettings, case_index: int = 0) -
         results.append({"start": kind, "fam": fam, "x": x, "J": fx, "J_start": j_start,
                         "J_policy": j_policy})  # fmt: skip
     refining = s.refine_knots > 0 and s.refine_evals > 0
-    sig2 = s.polish_sigma if s.polish_evals > 0 else 0.5 * s.sigma0
-    if s.refine_sigma is not None:
-        sig2 = s.refine_sigma
+    sig2 = s.finer_sigma()
 
     def refine(fam0, x0, j0, seed0, levels):
         """``levels`` finer-knot levels from (fam0, x0) of J j0: every knot interval halved,
@@ -1562,11 +1567,7 @@ def extend_oracle(
     if base.refine_knots < 1 or base.refine_evals < 1:
         raise InputError(f"{where}: ran no finer-knot level (--refine-evals 0); there is no "
                          "level to continue")  # fmt: skip
-    sig = refine_sigma
-    if sig is None:
-        sig = base.refine_sigma
-        if sig is None:
-            sig = base.polish_sigma if base.polish_evals > 0 else 0.5 * base.sigma0
+    sig = base.finer_sigma() if refine_sigma is None else refine_sigma
     evals = base.refine_evals if refine_evals is None else refine_evals
     st = replace(base, start="oracle", start_oracle=str(folder), restarts=1, candidate_evals=0,
                  refine_levels=levels, refine_evals=evals, refine_sigma=sig, seed=seed,

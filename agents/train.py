@@ -305,8 +305,10 @@ def _block_kwargs(block, cls, where: str) -> dict:
     """The constructor keywords of ``cls`` that the settings block ``block`` gives (its
     values, None meaning the algorithm's own default); a setting away from its default that
     ``cls`` does not take is a ConfigError (it would be silently ignored)."""
+    from agents.config import changed_fields
+
     params = _constructor_params(cls)
-    default = type(block)()
+    changed = set(changed_fields(block))
     kw = {}
     for name, value in block.model_dump().items():
         if name in _POLICY_SETTINGS:
@@ -314,7 +316,7 @@ def _block_kwargs(block, cls, where: str) -> dict:
         if name in params:
             if value is not None:
                 kw[name] = value
-        elif value != getattr(default, name):
+        elif name in changed:
             raise ConfigError(f"train config: {where}.{name}: {cls.__name__} has no {name} "
                               f"(remove it, or pick an algorithm that takes it)")  # fmt: skip
     return kw
@@ -327,7 +329,9 @@ def _constructor_params(cls) -> set[str]:
 
 def _check_policy_setting(block, key: str, applies: bool, algo: str, where: str,
                           why: str) -> None:  # fmt: skip
-    if not applies and getattr(block, key) != getattr(type(block)(), key):
+    from agents.config import changed_fields
+
+    if not applies and key in changed_fields(block):
         raise ConfigError(f"train config: {where}.{key}: not applied for {algo} ({why})")
 
 
@@ -380,7 +384,7 @@ def build_model(cfg: TrainConfig, venv, run: Path):
                                   f"in {block_of}: (net_arch, activation, ...)")  # fmt: skip
             pk.update(value)
             continue
-        if key in _RESERVED or key == "policy_kwargs":
+        if key in _RESERVED:
             raise ConfigError(f"train config: algo_kwargs.{key}: set by train itself (seed: "
                               "the config's seed)")  # fmt: skip
         if key not in params:
