@@ -307,6 +307,11 @@ def cmd_oracle(args: argparse.Namespace) -> int:
 
     if args.extend is not None:
         return _oracle_extend(args)
+    for flag, on in (("--add-restarts", args.add_restarts != 0),
+                     ("--only-unconverged", args.only_unconverged)):  # fmt: skip
+        if on:
+            raise InputError(f"{flag} applies with --extend DIR only (a fresh run sets its "
+                             "restarts with --restarts)")  # fmt: skip
     args.env = "EntryGuidance-v0" if args.env is None else args.env
     args.cases = resolve_cases(DEFAULT_CASES if args.cases is None else args.cases)
     cases, _ = read_case_file(args.cases)
@@ -383,19 +388,25 @@ def _oracle_extend(args: argparse.Namespace) -> int:
                              f"leave out {flag}")  # fmt: skip
     applies = {"extend", "out", "refine_levels", "refine_evals", "refine_sigma", "seed",
                "workers", "no_progress", "force", "resume", "func", "_defaults", "argv",
-               "command", "env", "cases", "n_cases"}  # fmt: skip
+               "command", "env", "cases", "n_cases", "add_restarts",
+               "only_unconverged"}  # fmt: skip
     for dest, default in sorted(args._defaults.items()):
         if dest not in applies and getattr(args, dest, default) != default:
             flag = "--" + dest.replace("_", "-")
-            raise InputError(f"{flag} does not apply with --extend (DIR's settings are kept; "
-                             "only --refine-levels, --refine-evals, --refine-sigma, --seed and "
-                             "--workers do)")  # fmt: skip
+            raise InputError(
+                f"{flag} does not apply with --extend (DIR's settings are kept; "
+                "only --refine-levels, --refine-evals, --refine-sigma, "
+                "--add-restarts, --only-unconverged, --seed and --workers do)"
+            )
     if args.resume:
         raise InputError("--extend writes a new folder; --resume does not apply")
     if args.workers < 1:
         raise InputError(f"--workers {args.workers} must be >= 1")
-    if args.refine_levels < 1:
-        raise InputError(f"--refine-levels {args.refine_levels} must be an integer >= 1")
+    if args.add_restarts < 0:
+        raise InputError(f"--add-restarts {args.add_restarts} must be an integer >= 0")
+    if args.refine_levels < (0 if args.add_restarts > 0 else 1):
+        raise InputError(f"--refine-levels {args.refine_levels} must be an integer >= 1 "
+                         "(>= 0 with --add-restarts)")  # fmt: skip
     if args.refine_evals is not None and args.refine_evals < 1:
         raise InputError(f"--refine-evals {args.refine_evals} must be an integer >= 1 with "
                          "--extend (each new level runs that many candidates)")  # fmt: skip
@@ -417,9 +428,12 @@ def _oracle_extend(args: argparse.Namespace) -> int:
         write_run_metadata(tmp, argv=args.argv)
         summary = extend_oracle(args.extend, tmp, args.refine_levels, args.refine_evals,
                                 args.refine_sigma, args.seed, workers=args.workers,
-                                progress=not args.no_progress)  # fmt: skip
+                                progress=not args.no_progress, add_restarts=args.add_restarts,
+                                unconverged_only=args.only_unconverged)  # fmt: skip
     j = summary["J"]
-    print(f"oracle {args.extend} extended by {args.refine_levels} level(s), "
+    which = " (the unconverged cases)" if args.only_unconverged else ""
+    print(f"oracle {args.extend} extended by {args.refine_levels} level(s) and "
+          f"{args.add_restarts} restart(s){which}, "
           f"{summary['n_cases']} cases: J mean {j['mean']:.4f}; converged "
           f"{summary['converged']}/{summary['n_cases']} ({time.perf_counter() - t0:.1f} s); "
           f"wrote {out}/")  # fmt: skip
@@ -747,7 +761,17 @@ def add_subcommands(sub) -> None:
                     "and write the result to --out: DIR's env, cases, restarts and evidence, "
                     "the new levels' gains appended and the last one the evidence (as a run "
                     "with that many more levels); only --refine-levels, --refine-evals, "
-                    "--refine-sigma, --seed and --workers apply")  # fmt: skip
+                    "--refine-sigma, --add-restarts, --only-unconverged, --seed and --workers "
+                    "apply")  # fmt: skip
+    op.add_argument("--add-restarts", type=int, default=0, metavar="N",
+                    help="with --extend: N more independent random restarts per case (DIR's "
+                    "search settings, --seed of their own, each carried through as many "
+                    "finer-knot levels as the best profile has then had), compared with "
+                    "DIR's restarts; the case takes a new restart's profile where it is "
+                    "lower")  # fmt: skip
+    op.add_argument("--only-unconverged", action="store_true",
+                    help="with --extend: work on the cases not yet converged only (the "
+                    "others are copied as they are)")  # fmt: skip
     op.add_argument("--n-cases", type=int, default=None, help="only the first N cases")
     op.add_argument("--out", type=Path, required=True, help="output folder")
     op.add_argument("--knots", type=int, default=6, help="bank-magnitude knots over speed")

@@ -1482,8 +1482,47 @@ def refined_knots(n_knots: int, refine_knots: int, levels: int) -> int:
 
 
 def _extend_worker(args) -> dict:
-    env_spec, case, settings, i, row = args
-    return extend_row(make_env(env_spec), case, settings, i, row)
+    env_spec, case, settings, restart_settings, i, row = args
+    return _extend_case(make_env(env_spec), case, settings, restart_settings, i, row)
+
+
+def _extend_case(env, case, settings, restart_settings, case_index: int, row: dict) -> dict:
+    """One row through ``--extend``: the new levels on its best profile (``settings`` None:
+    none), then the new independent restarts (``restart_settings`` None: none)."""
+    if settings is not None:
+        row = extend_row(env, case, settings, case_index, row)
+    if restart_settings is not None:
+        row = add_restarts_row(env, case, restart_settings, case_index, row)
+    return row
+
+
+def add_restarts_row(env, case: dict, settings: OracleSettings, case_index: int,
+                     row: dict) -> dict:  # fmt: skip
+    """One oracle row with more independent restarts (``entry-gym oracle --extend DIR
+    --add-restarts N``): ``settings`` hold the folder's search with ``start="random"``, N
+    restarts, a seed of their own and ``refine_restarts`` (each new restart carried through
+    as many finer-knot levels as the row's best profile has had). The new restarts' J, start
+    kinds and start J are appended to the row's, so the evidence (restarts agree) is judged
+    over all of them; when a new restart's J is below the row's, the row takes that profile,
+    its terms and its level gains (the evidence gain is its last level's); ``converged`` is
+    recomputed either way."""
+    new = solve_case(env, case, settings, case_index)
+    out = dict(row)
+    if new["J"] < row["J"]:
+        keep = ("case_index", "start_kinds", "J_starts", "J_policies", "J_restarts",
+                "J_restarts_coarse", "restart_spread", "restarts_agree", "agree_gap",
+                "reach_miss_m", "evaluations", "wall_s")  # fmt: skip
+        out.update({k: v for k, v in new.items() if k not in keep})
+    n_old = len(row["J_restarts"])
+    kinds = list(row.get("start_kinds") or ["unknown"] * n_old)
+    out["start_kinds"] = kinds + list(new["start_kinds"])
+    for key in ("J_starts", "J_policies", "J_restarts_coarse"):
+        out[key] = list(row.get(key) or [None] * n_old) + list(new[key])
+    out["J_restarts"] = list(row["J_restarts"]) + list(new["J_restarts"])
+    out.update(evidence(out["J_restarts"], out["start_kinds"], out["refine_gain"]))
+    out["evaluations"] = int(row["evaluations"]) + int(new["evaluations"])
+    out["wall_s"] = float(row["wall_s"]) + float(new["wall_s"])
+    return out
 
 
 def extend_row(env, case: dict, settings: OracleSettings, case_index: int, row: dict) -> dict:
@@ -1527,22 +1566,32 @@ def extend_oracle(
     seed: int,
     workers: int = 1,
     progress: bool = True,
+    add_restarts: int = 0,
+    unconverged_only: bool = False,
 ) -> dict:
-    """Add ``levels`` finer-knot levels to every case of the oracle folder ``folder`` and write
-    the result to ``out_dir`` (``entry-gym oracle --extend``): the same evidence definition
-    as a run with that many more ``--refine-levels`` (restarts agree; the last level gains
-    < 0.5 %), at the cost of the new levels only (on the best profile; with
-    ``refine_restarts`` the other restarts keep their levels). ``refine_evals`` and
-    ``refine_sigma`` default to the folder's (its finer-knot step: ``refine_sigma``, else
-    ``polish_sigma`` with polish runs, else half of ``sigma0``). The meta keeps the folder's
-    and appends an ``extensions`` entry (levels, budget, step, seed, this algorithm version
-    and the source's ``oracle.json`` sha256 when it was read), so ``--resume`` never mixes
-    such a folder with a fresh run.
+    """Add ``levels`` finer-knot levels and ``add_restarts`` independent restarts to the cases
+    of the oracle folder ``folder`` and write the result to ``out_dir`` (``entry-gym oracle
+    --extend``).
+
+    Levels: the same evidence definition as a run with that many more ``--refine-levels``
+    (restarts agree; the last level gains < 0.5 %), at the cost of the new levels only (on
+    the best profile; with ``refine_restarts`` the other restarts keep their levels).
+    ``refine_evals`` and ``refine_sigma`` default to the folder's (its finer-knot step:
+    ``refine_sigma``, else ``polish_sigma`` with polish runs, else half of ``sigma0``).
+    Restarts (:func:`add_restarts_row`): ``add_restarts`` more random restarts with the
+    folder's search settings and ``seed``, each carried through as many finer-knot levels as
+    the folder's levels, its earlier extensions' and these ``levels`` make, and compared
+    with the stored restarts. ``unconverged_only``: only the cases not yet converged are
+    worked on; the others are copied as they are. The meta keeps the folder's and appends
+    an ``extensions`` entry (levels, budget, step, seed, restarts added, the cases worked on
+    when not all, this algorithm version and the source's ``oracle.json`` sha256), so
+    ``--resume`` never mixes such a folder with a fresh run.
 
     Raises:
         InputError: the folder predates algorithm version 3 (its levels were not warm-started,
             so its profile need not be the last level's), ran no finer-knot level, or lacks
-            its cases.
+            its cases; nothing to add; with ``add_restarts``, a ``seed`` the folder or an
+            earlier extension already used (the new restarts would not be new).
     """
     from dataclasses import replace
 
@@ -1567,33 +1616,62 @@ def extend_oracle(
     if base.refine_knots < 1 or base.refine_evals < 1:
         raise InputError(f"{where}: ran no finer-knot level (--refine-evals 0); there is no "
                          "level to continue")  # fmt: skip
+    for key, v in (("--refine-levels", levels), ("--add-restarts", add_restarts)):
+        if not isinstance(v, int) or isinstance(v, bool) or v < 0:
+            raise InputError(f"{key} {v!r} must be an integer >= 0")
+    if levels == 0 and add_restarts == 0:
+        raise InputError("--extend: nothing to add (give --refine-levels >= 1 or "
+                         "--add-restarts >= 1)")  # fmt: skip
+    earlier = meta.get("extensions") or []
+    used = [base.seed, *(int(e["seed"]) for e in earlier if "seed" in e)]
+    if add_restarts > 0 and seed in used:
+        raise InputError(
+            f"--seed {seed}: already used by {where} or an earlier extension "
+            f"(seeds {sorted(set(used))}); new restarts need a seed of their own"
+        )
     sig = base.finer_sigma() if refine_sigma is None else refine_sigma
     evals = base.refine_evals if refine_evals is None else refine_evals
-    st = replace(base, start="oracle", start_oracle=str(folder), restarts=1, candidate_evals=0,
-                 refine_levels=levels, refine_evals=evals, refine_sigma=sig, seed=seed,
-                 reach_evals=0, polish_evals=0, refine_restarts=False)  # fmt: skip
+    st = None
+    if levels > 0:
+        st = replace(base, start="oracle", start_oracle=str(folder), restarts=1,
+                     candidate_evals=0, refine_levels=levels, refine_evals=evals,
+                     refine_sigma=sig, seed=seed, reach_evals=0, polish_evals=0,
+                     refine_restarts=False)  # fmt: skip
+    st_r = None
+    if add_restarts > 0:  # as fine as the best profile is once these levels are added
+        chain = base.refine_levels + sum(int(e.get("levels", 0)) for e in earlier) + levels
+        st_r = replace(base, start="random", start_oracle=None, restarts=add_restarts,
+                       candidate_evals=None, refine_levels=chain, seed=seed, reach_evals=0,
+                       refine_restarts=True)  # fmt: skip
     env_spec = meta["env"]
-    jobs = [(env_spec, cases[int(r["case_index"])], st, int(r["case_index"]), r) for r in rows]
+    work = [r for r in rows if not (unconverged_only and r.get("converged"))]
+    jobs = [(env_spec, cases[int(r["case_index"])], st, st_r, int(r["case_index"]), r)
+            for r in work]  # fmt: skip
     bar = tqdm(total=len(jobs), desc="extend", unit="case", disable=not progress)
-    new_rows: list[dict] = []
+    done: dict[int, dict] = {}
     if workers <= 1:
         env = make_env(env_spec)
-        for _spec, c, s_, i, r in jobs:
-            new_rows.append(extend_row(env, c, s_, i, r))
+        for _spec, c, s_, s_r, i, r in jobs:
+            done[i] = _extend_case(env, c, s_, s_r, i, r)
             bar.update(1)
     else:
         from concurrent.futures import ProcessPoolExecutor
 
         with ProcessPoolExecutor(max_workers=workers) as ex:
-            for row in ex.map(_extend_worker, jobs):
-                new_rows.append(row)
+            for job, row in zip(jobs, ex.map(_extend_worker, jobs), strict=True):
+                done[job[4]] = row
                 bar.update(1)
     bar.close()
+    new_rows = [done.get(int(r["case_index"]), r) for r in rows]
     m = dict(meta)
-    m["extensions"] = [*(meta.get("extensions") or []),
-                       {"levels": levels, "refine_evals": evals, "refine_sigma": sig,
-                        "seed": seed, "algorithm_version": ALGORITHM_VERSION,
-                        "source_sha256": source_sha}]  # fmt: skip
+    entry = {"levels": levels, "refine_evals": evals, "refine_sigma": sig, "seed": seed,
+             "algorithm_version": ALGORITHM_VERSION, "source_sha256": source_sha}  # fmt: skip
+    if add_restarts > 0:
+        entry["add_restarts"] = add_restarts
+        entry["restart_levels"] = st_r.refine_levels
+    if len(work) < len(rows):
+        entry["cases"] = [int(r["case_index"]) for r in work]
+    m["extensions"] = [*earlier, entry]
     return write_oracle(Path(out_dir), new_rows, m)
 
 

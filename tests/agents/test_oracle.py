@@ -1162,3 +1162,69 @@ def test_extend_takes_the_finer_family_on_a_replay_tie(monkeypatch):
         out = oracle_module.extend_row(None, {}, TINY, 0, row)
         assert out["n_knots"] == knots
         assert out["refine_gains"] == [0.01, 0.004, 0.0] and out["evaluations"] == 110
+
+
+def test_extend_adds_independent_restarts_judged_with_the_stored_ones(tmp_path, capsys):
+    """``oracle --extend DIR --add-restarts N``: N new random restarts (a seed of their own,
+    each carried through as many finer-knot levels as the best profile has had) are appended
+    to the stored restarts and the evidence is recomputed over all of them; J never rises and
+    the profile replays to it; ``--only-unconverged`` leaves converged cases as they were and
+    the meta names the cases worked on; a reused seed, nothing to add and the flags without
+    ``--extend`` are refused by name."""
+    from agents.oracle import extend_oracle, run_oracle
+
+    st = replace(TINY, n_knots=3, restarts=2, max_evals=20, refine_knots=2, refine_evals=20)
+    src = tmp_path / "src"
+    run_oracle("EntryGuidance-v0", [nominal_case(), nominal_case()], st, src, progress=False)
+    data = json.loads((src / "oracle.json").read_text())
+    assert not any(r["converged"] for r in data["rows"])  # tiny budgets: no evidence yet
+    data["rows"][1]["converged"] = True  # as a converged case would be stored
+    (src / "oracle.json").write_text(json.dumps(data))
+    old = data["rows"]
+    out = tmp_path / "out"
+    extend_oracle(src, out, 0, None, None, seed=7, progress=False, add_restarts=2,
+                  unconverged_only=True)  # fmt: skip
+    rows, meta = read_oracle(out)
+    assert rows[1] == old[1]  # converged: copied as it was
+    row = rows[0]
+    assert row["J"] <= old[0]["J"]
+    assert row["J_restarts"][:2] == old[0]["J_restarts"] and len(row["J_restarts"]) == 4
+    assert row["start_kinds"] == ["random"] * 4 and len(row["J_starts"]) == 4
+    # the new restarts were refined (one level, the folder's): never above their coarse J
+    assert all(r <= c for r, c in zip(row["J_restarts"][2:], row["J_restarts_coarse"][2:],
+                                      strict=True))  # fmt: skip
+    assert {k: row[k] for k in ("restarts_agree", "agree_gap", "converged")} == {
+        k: v for k, v in evidence(row["J_restarts"], row["start_kinds"],
+                                  row["refine_gain"]).items() if k != "restart_spread"
+    }  # fmt: skip
+    assert row["evaluations"] > old[0]["evaluations"]
+    assert fly_profile(make_env("EntryGuidance-v0"), nominal_case(), profile_of(row))["J"] == (
+        pytest.approx(row["J"], rel=1e-12)
+    )
+    ext = meta["extensions"][0]
+    assert ext["add_restarts"] == 2 and ext["restart_levels"] == 1 and ext["cases"] == [0]
+    assert ext["levels"] == 0 and ext["seed"] == 7
+    # a second extension: its restarts are as fine as the levels added so far make
+    out2 = tmp_path / "out2"
+    extend_oracle(out, out2, 1, None, None, seed=8, progress=False, add_restarts=1)
+    rows2, meta2 = read_oracle(out2)
+    assert meta2["extensions"][1]["restart_levels"] == 2 and len(rows2[0]["J_restarts"]) == 5
+    assert rows2[0]["J"] <= row["J"] and len(rows2[1]["J_restarts"]) == 3
+    for seed in (0, 7):  # the folder's seed, an earlier extension's
+        with pytest.raises(InputError, match=f"--seed {seed}: already used"):
+            extend_oracle(out, tmp_path / "x", 0, None, None, seed=seed, progress=False,
+                          add_restarts=1)  # fmt: skip
+    with pytest.raises(InputError, match="nothing to add"):
+        extend_oracle(out, tmp_path / "x", 0, None, None, seed=9, progress=False)
+    for flags, msg in ((["--add-restarts", "1"], "--add-restarts applies with --extend"),
+                       (["--only-unconverged"], "--only-unconverged applies with")):  # fmt: skip
+        rc = main(["oracle", "--env", "EntryGuidance-v0", "--cases", str(NOMINAL), "--out",
+                   str(tmp_path / "y"), *flags, "--no-progress"])  # fmt: skip
+        assert rc == 2 and msg in capsys.readouterr().err
+    rc = main(["oracle", "--extend", str(src), "--out", str(tmp_path / "z"), "--refine-levels",
+               "0", "--no-progress"])  # fmt: skip
+    assert rc == 2 and "(>= 0 with --add-restarts)" in capsys.readouterr().err
+    rc = main(["oracle", "--extend", str(src), "--out", str(tmp_path / "z"), "--add-restarts",
+               "1", "--refine-levels", "0", "--seed", "3", "--only-unconverged",
+               "--no-progress"])  # fmt: skip
+    assert rc == 0 and "1 restart(s) (the unconverged cases)" in capsys.readouterr().out
