@@ -1637,16 +1637,25 @@ def extend_oracle(
                      candidate_evals=0, refine_levels=levels, refine_evals=evals,
                      refine_sigma=sig, seed=seed, reach_evals=0, polish_evals=0,
                      refine_restarts=False)  # fmt: skip
-    st_r = None
-    if add_restarts > 0:  # as fine as the best profile is once these levels are added
-        chain = base.refine_levels + sum(int(e.get("levels", 0)) for e in earlier) + levels
-        st_r = replace(base, start="random", start_oracle=None, restarts=add_restarts,
+
+    def restart_settings(i: int) -> OracleSettings | None:
+        """The new restarts of case ``i``: as many levels as its best profile has had once
+        these are added (the folder's, those of the earlier extensions that worked on it)."""
+        if add_restarts == 0:
+            return None
+        chain = (
+            base.refine_levels
+            + levels
+            + sum(int(e.get("levels", 0)) for e in earlier if i in e.get("cases", [i]))
+        )
+        return replace(base, start="random", start_oracle=None, restarts=add_restarts,
                        candidate_evals=None, refine_levels=chain, seed=seed, reach_evals=0,
                        refine_restarts=True)  # fmt: skip
+
     env_spec = meta["env"]
     work = [r for r in rows if not (unconverged_only and r.get("converged"))]
-    jobs = [(env_spec, cases[int(r["case_index"])], st, st_r, int(r["case_index"]), r)
-            for r in work]  # fmt: skip
+    jobs = [(env_spec, cases[int(r["case_index"])], st, restart_settings(int(r["case_index"])),
+             int(r["case_index"]), r) for r in work]  # fmt: skip
     bar = tqdm(total=len(jobs), desc="extend", unit="case", disable=not progress)
     done: dict[int, dict] = {}
     if workers <= 1:
@@ -1668,7 +1677,10 @@ def extend_oracle(
              "algorithm_version": ALGORITHM_VERSION, "source_sha256": source_sha}  # fmt: skip
     if add_restarts > 0:
         entry["add_restarts"] = add_restarts
-        entry["restart_levels"] = st_r.refine_levels
+        chains = sorted({job[3].refine_levels for job in jobs})
+        # the levels each new restart went through (one number when alike)
+        entry["restart_levels"] = (chains[0] if len(chains) == 1 else
+                                   {str(job[4]): job[3].refine_levels for job in jobs})  # fmt: skip
     if len(work) < len(rows):
         entry["cases"] = [int(r["case_index"]) for r in work]
     m["extensions"] = [*earlier, entry]

@@ -1182,7 +1182,7 @@ def test_extend_adds_independent_restarts_judged_with_the_stored_ones(tmp_path, 
     (src / "oracle.json").write_text(json.dumps(data))
     old = data["rows"]
     out = tmp_path / "out"
-    extend_oracle(src, out, 0, None, None, seed=7, progress=False, add_restarts=2,
+    extend_oracle(src, out, 1, None, None, seed=7, progress=False, add_restarts=2,
                   unconverged_only=True)  # fmt: skip
     rows, meta = read_oracle(out)
     assert rows[1] == old[1]  # converged: copied as it was
@@ -1190,7 +1190,8 @@ def test_extend_adds_independent_restarts_judged_with_the_stored_ones(tmp_path, 
     assert row["J"] <= old[0]["J"]
     assert row["J_restarts"][:2] == old[0]["J_restarts"] and len(row["J_restarts"]) == 4
     assert row["start_kinds"] == ["random"] * 4 and len(row["J_starts"]) == 4
-    # the new restarts were refined (one level, the folder's): never above their coarse J
+    # the new restarts were refined (the folder's level and this one's): never above their
+    # coarse J
     assert all(r <= c for r, c in zip(row["J_restarts"][2:], row["J_restarts_coarse"][2:],
                                       strict=True))  # fmt: skip
     assert {k: row[k] for k in ("restarts_agree", "agree_gap", "converged")} == {
@@ -1202,14 +1203,16 @@ def test_extend_adds_independent_restarts_judged_with_the_stored_ones(tmp_path, 
         pytest.approx(row["J"], rel=1e-12)
     )
     ext = meta["extensions"][0]
-    assert ext["add_restarts"] == 2 and ext["restart_levels"] == 1 and ext["cases"] == [0]
-    assert ext["levels"] == 0 and ext["seed"] == 7
-    # a second extension: its restarts are as fine as the levels added so far make
+    assert ext["add_restarts"] == 2 and ext["restart_levels"] == 2 and ext["cases"] == [0]
+    assert ext["levels"] == 1 and ext["seed"] == 7
+    # a second extension: each case's restarts as fine as the levels it has had (case 1 was
+    # not worked on by the first)
     out2 = tmp_path / "out2"
-    extend_oracle(out, out2, 1, None, None, seed=8, progress=False, add_restarts=1)
+    extend_oracle(out, out2, 0, None, None, seed=8, progress=False, add_restarts=1)
     rows2, meta2 = read_oracle(out2)
-    assert meta2["extensions"][1]["restart_levels"] == 2 and len(rows2[0]["J_restarts"]) == 5
-    assert rows2[0]["J"] <= row["J"] and len(rows2[1]["J_restarts"]) == 3
+    assert meta2["extensions"][1]["restart_levels"] == {"0": 2, "1": 1}
+    assert len(rows2[0]["J_restarts"]) == 5 and len(rows2[1]["J_restarts"]) == 3
+    assert rows2[0]["J"] <= row["J"]
     for seed in (0, 7):  # the folder's seed, an earlier extension's
         with pytest.raises(InputError, match=f"--seed {seed}: already used"):
             extend_oracle(out, tmp_path / "x", 0, None, None, seed=seed, progress=False,
