@@ -765,9 +765,9 @@ def add_subcommands(sub) -> None:
                     "apply")  # fmt: skip
     op.add_argument("--add-restarts", type=int, default=0, metavar="N",
                     help="with --extend: N more independent random restarts per case (DIR's "
-                    "search settings, --seed of their own, each carried through as many "
-                    "finer-knot levels as the best profile has then had), compared with "
-                    "DIR's restarts; the case takes a new restart's profile where it is "
+                    "search settings, --seed of their own, refined as DIR's restarts were "
+                    "through DIR's levels, its extensions' and --refine-levels), compared "
+                    "with DIR's restarts; the case takes a new restart's profile where it is "
                     "lower")  # fmt: skip
     op.add_argument("--only-unconverged", action="store_true",
                     help="with --extend: work on the cases not yet converged only (the "

@@ -1500,8 +1500,9 @@ def add_restarts_row(env, case: dict, settings: OracleSettings, case_index: int,
                      row: dict) -> dict:  # fmt: skip
     """One oracle row with more independent restarts (``entry-gym oracle --extend DIR
     --add-restarts N``): ``settings`` hold the folder's search with ``start="random"``, N
-    restarts, a seed of their own and ``refine_restarts`` (each new restart carried through
-    as many finer-knot levels as the row's best profile has had). The new restarts' J, start
+    restarts and a seed of their own (with the folder's ``refine_restarts``, each new restart
+    carried through as many finer-knot levels as DIR's restarts had plus the extensions'
+    levels; without, only the best of them, as DIR's were). The new restarts' J, start
     kinds and start J are appended to the row's, so the evidence (restarts agree) is judged
     over all of them; when a new restart's J is below the row's, the row takes that profile,
     its terms and its level gains (the evidence gain is its last level's); ``converged`` is
@@ -1579,10 +1580,11 @@ def extend_oracle(
     ``refine_evals`` and ``refine_sigma`` default to the folder's (its finer-knot step:
     ``refine_sigma``, else ``polish_sigma`` with polish runs, else half of ``sigma0``).
     Restarts (:func:`add_restarts_row`): ``add_restarts`` more random restarts with the
-    folder's search settings and ``seed``, each carried through as many finer-knot levels as
-    the folder's levels, its earlier extensions' and these ``levels`` make, and compared
-    with the stored restarts. ``unconverged_only``: only the cases not yet converged are
-    worked on; the others are copied as they are. The meta keeps the folder's and appends
+    folder's search settings (``refine_restarts`` included) and ``seed``, refined through as
+    many finer-knot levels as the folder's levels, its earlier extensions' (those that worked
+    on the case) and these ``levels`` make, and compared with the stored restarts.
+    ``unconverged_only``: only the cases not yet converged are worked on; the others are
+    copied as they are. The meta keeps the folder's and appends
     an ``extensions`` entry (levels, budget, step, seed, restarts added, the cases worked on
     when not all, this algorithm version and the source's ``oracle.json`` sha256), so
     ``--resume`` never mixes such a folder with a fresh run.
@@ -1590,8 +1592,9 @@ def extend_oracle(
     Raises:
         InputError: the folder predates algorithm version 3 (its levels were not warm-started,
             so its profile need not be the last level's), ran no finer-knot level, or lacks
-            its cases; nothing to add; with ``add_restarts``, a ``seed`` the folder or an
-            earlier extension already used (the new restarts would not be new).
+            its cases; nothing to add (or, with ``unconverged_only``, no case to work on);
+            ``refine_evals`` / ``refine_sigma`` without new levels; with ``add_restarts``, a
+            ``seed`` the folder or an earlier extension already used.
     """
     from dataclasses import replace
 
@@ -1622,6 +1625,13 @@ def extend_oracle(
     if levels == 0 and add_restarts == 0:
         raise InputError("--extend: nothing to add (give --refine-levels >= 1 or "
                          "--add-restarts >= 1)")  # fmt: skip
+    if levels == 0 and (refine_evals is not None or refine_sigma is not None):
+        raise InputError("--refine-evals and --refine-sigma set the new levels' budget and "
+                         "step; with --refine-levels 0 there is none (the new restarts take "
+                         "DIR's)")  # fmt: skip
+    if unconverged_only and all(r.get("converged") for r in rows):
+        raise InputError(f"{where}: --only-unconverged: every case is converged already; "
+                         "nothing to work on")  # fmt: skip
     earlier = meta.get("extensions") or []
     used = [base.seed, *(int(e["seed"]) for e in earlier if "seed" in e)]
     if add_restarts > 0 and seed in used:
@@ -1639,8 +1649,8 @@ def extend_oracle(
                      refine_restarts=False)  # fmt: skip
 
     def restart_settings(i: int) -> OracleSettings | None:
-        """The new restarts of case ``i``: as many levels as its best profile has had once
-        these are added (the folder's, those of the earlier extensions that worked on it)."""
+        """The new restarts of case ``i``: as many finer-knot levels as DIR's restarts had,
+        plus those of the earlier extensions that worked on it and these ``levels``."""
         if add_restarts == 0:
             return None
         chain = (
@@ -1648,9 +1658,11 @@ def extend_oracle(
             + levels
             + sum(int(e.get("levels", 0)) for e in earlier if i in e.get("cases", [i]))
         )
+        # refined as DIR's restarts were (with refine_restarts each through the levels, so
+        # J_restarts compares like with like; without, only the best is refined)
         return replace(base, start="random", start_oracle=None, restarts=add_restarts,
-                       candidate_evals=None, refine_levels=chain, seed=seed, reach_evals=0,
-                       refine_restarts=True)  # fmt: skip
+                       candidate_evals=None, refine_levels=chain, seed=seed,
+                       reach_evals=0)  # fmt: skip
 
     env_spec = meta["env"]
     work = [r for r in rows if not (unconverged_only and r.get("converged"))]

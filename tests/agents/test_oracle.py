@@ -1173,7 +1173,8 @@ def test_extend_adds_independent_restarts_judged_with_the_stored_ones(tmp_path, 
     ``--extend`` are refused by name."""
     from agents.oracle import extend_oracle, run_oracle
 
-    st = replace(TINY, n_knots=3, restarts=2, max_evals=20, refine_knots=2, refine_evals=20)
+    st = replace(TINY, n_knots=3, restarts=2, max_evals=20, refine_knots=2, refine_evals=20,
+                 refine_restarts=True)  # fmt: skip
     src = tmp_path / "src"
     run_oracle("EntryGuidance-v0", [nominal_case(), nominal_case()], st, src, progress=False)
     data = json.loads((src / "oracle.json").read_text())
@@ -1190,18 +1191,19 @@ def test_extend_adds_independent_restarts_judged_with_the_stored_ones(tmp_path, 
     assert row["J"] <= old[0]["J"]
     assert row["J_restarts"][:2] == old[0]["J_restarts"] and len(row["J_restarts"]) == 4
     assert row["start_kinds"] == ["random"] * 4 and len(row["J_starts"]) == 4
-    # the new restarts were refined (the folder's level and this one's): never above their
-    # coarse J
-    assert all(r <= c for r, c in zip(row["J_restarts"][2:], row["J_restarts_coarse"][2:],
-                                      strict=True))  # fmt: skip
+    # the new restarts were refined as the folder's were (its level and this one's): below
+    # their coarse J
+    new_pairs = list(zip(row["J_restarts"][2:], row["J_restarts_coarse"][2:], strict=True))
+    assert all(r <= c for r, c in new_pairs) and any(r < c for r, c in new_pairs)
     assert {k: row[k] for k in ("restarts_agree", "agree_gap", "converged")} == {
         k: v for k, v in evidence(row["J_restarts"], row["start_kinds"],
                                   row["refine_gain"]).items() if k != "restart_spread"
     }  # fmt: skip
     assert row["evaluations"] > old[0]["evaluations"]
-    assert fly_profile(make_env("EntryGuidance-v0"), nominal_case(), profile_of(row))["J"] == (
-        pytest.approx(row["J"], rel=1e-12)
-    )
+    info = fly_profile(make_env("EntryGuidance-v0"), nominal_case(), profile_of(row))
+    for key in ("J", "heat", "load", "miss", "peak_drag_load_g"):  # the profile and its terms
+        assert info[key] == pytest.approx(row[key], rel=1e-12)
+    assert row["refine_gain"] == row["refine_gains"][-1]
     ext = meta["extensions"][0]
     assert ext["add_restarts"] == 2 and ext["restart_levels"] == 2 and ext["cases"] == [0]
     assert ext["levels"] == 1 and ext["seed"] == 7
@@ -1219,6 +1221,16 @@ def test_extend_adds_independent_restarts_judged_with_the_stored_ones(tmp_path, 
                           add_restarts=1)  # fmt: skip
     with pytest.raises(InputError, match="nothing to add"):
         extend_oracle(out, tmp_path / "x", 0, None, None, seed=9, progress=False)
+    with pytest.raises(InputError, match="with --refine-levels 0 there is none"):
+        extend_oracle(out, tmp_path / "x", 0, 10, None, seed=9, progress=False, add_restarts=1)
+    done = json.loads((out / "oracle.json").read_text())
+    for r in done["rows"]:
+        r["converged"] = True
+    (tmp_path / "all").mkdir()
+    (tmp_path / "all" / "oracle.json").write_text(json.dumps(done))
+    with pytest.raises(InputError, match="every case is converged already"):
+        extend_oracle(tmp_path / "all", tmp_path / "x", 1, None, None, seed=9, progress=False,
+                      unconverged_only=True)  # fmt: skip
     for flags, msg in ((["--add-restarts", "1"], "--add-restarts applies with --extend"),
                        (["--only-unconverged"], "--only-unconverged applies with")):  # fmt: skip
         rc = main(["oracle", "--env", "EntryGuidance-v0", "--cases", str(NOMINAL), "--out",
@@ -1231,3 +1243,40 @@ def test_extend_adds_independent_restarts_judged_with_the_stored_ones(tmp_path, 
                "1", "--refine-levels", "0", "--seed", "3", "--only-unconverged",
                "--no-progress"])  # fmt: skip
     assert rc == 0 and "1 restart(s) (the unconverged cases)" in capsys.readouterr().out
+
+
+def test_add_restarts_row_takes_a_lower_new_restart_whole_and_keeps_the_row_otherwise(monkeypatch):
+    """Both branches of the merge, with ``solve_case`` replaced: a new restart below the row's
+    J brings its profile, terms and level gains; one above leaves them; either way the
+    restart lists are the row's followed by the new ones and the evidence is recomputed."""
+    import agents.oracle as oracle_module
+
+    row = {"case_index": 0, "J": 2.5, "heat": 1.0, "n_knots": 21, "knot_bank_deg": [10.0],
+           "refine_gains": [0.01, 0.004], "refine_gain": 0.004, "J_refined": 2.5,
+           "J_coarse": 2.6, "best_start": "nominal", "J_restarts": [2.5, 2.7],
+           "J_restarts_coarse": [2.6, 2.8], "J_starts": [9.0, 9.5], "J_policies": [None, None],
+           "start_kinds": ["nominal", "random"], "reach_miss_m": None, "evaluations": 100,
+           "wall_s": 1.0}  # fmt: skip
+    for j_new, taken in ((2.49, True), (2.52, False)):
+        new = {"case_index": 0, "J": j_new, "heat": 0.9, "n_knots": 41, "knot_bank_deg": [11.0],
+               "refine_gains": [0.02, 0.003, 0.001], "refine_gain": 0.001, "J_refined": j_new,
+               "J_coarse": 2.7, "best_start": "random", "J_restarts": [j_new, 2.9],
+               "J_restarts_coarse": [2.7, 3.0], "J_starts": [8.0, 8.5],
+               "J_policies": [None, None], "start_kinds": ["random", "random"],
+               "reach_miss_m": 5.0, "evaluations": 40, "wall_s": 0.5}  # fmt: skip
+        monkeypatch.setattr(oracle_module, "solve_case", lambda *a, n=new: dict(n))
+        out = oracle_module.add_restarts_row(None, {}, TINY, 0, row)
+        src = new if taken else row
+        for key in ("J", "heat", "n_knots", "knot_bank_deg", "refine_gains", "refine_gain",
+                    "J_coarse", "best_start"):  # fmt: skip
+            assert out[key] == src[key], key
+        assert out["reach_miss_m"] is None  # the stored reachability is kept
+        assert out["J_restarts"] == [2.5, 2.7, j_new, 2.9]
+        assert out["J_restarts_coarse"] == [2.6, 2.8, 2.7, 3.0]
+        assert out["start_kinds"] == ["nominal", "random", "random", "random"]
+        assert out["J_starts"] == [9.0, 9.5, 8.0, 8.5]
+        ev = evidence(out["J_restarts"], out["start_kinds"], out["refine_gain"])
+        assert {k: out[k] for k in ev} == ev
+        # 2.49 agrees with 2.5 (0.4 %); 2.52 is 0.8 % above 2.5: one restart alone
+        assert out["restarts_agree"] == (2 if taken else 1)
+        assert out["evaluations"] == 140 and out["wall_s"] == 1.5
