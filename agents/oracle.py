@@ -1666,8 +1666,9 @@ def extend_oracle(
 
     env_spec = meta["env"]
     work = [r for r in rows if not (unconverged_only and r.get("converged"))]
-    jobs = [(env_spec, cases[int(r["case_index"])], st, restart_settings(int(r["case_index"])),
-             int(r["case_index"]), r) for r in work]  # fmt: skip
+    plans = {int(r["case_index"]): restart_settings(int(r["case_index"])) for r in work}
+    jobs = [(env_spec, cases[i], st, plans[i], i, r)
+            for r, i in zip(work, plans, strict=True)]  # fmt: skip
     bar = tqdm(total=len(jobs), desc="extend", unit="case", disable=not progress)
     done: dict[int, dict] = {}
     if workers <= 1:
@@ -1679,8 +1680,8 @@ def extend_oracle(
         from concurrent.futures import ProcessPoolExecutor
 
         with ProcessPoolExecutor(max_workers=workers) as ex:
-            for job, row in zip(jobs, ex.map(_extend_worker, jobs), strict=True):
-                done[job[4]] = row
+            for i, row in zip(plans, ex.map(_extend_worker, jobs), strict=True):
+                done[i] = row
                 bar.update(1)
     bar.close()
     new_rows = [done.get(int(r["case_index"]), r) for r in rows]
@@ -1689,10 +1690,10 @@ def extend_oracle(
              "algorithm_version": ALGORITHM_VERSION, "source_sha256": source_sha}  # fmt: skip
     if add_restarts > 0:
         entry["add_restarts"] = add_restarts
-        chains = sorted({job[3].refine_levels for job in jobs})
+        chains = {str(i): p.refine_levels for i, p in plans.items()}
         # the levels each new restart went through (one number when alike)
-        entry["restart_levels"] = (chains[0] if len(chains) == 1 else
-                                   {str(job[4]): job[3].refine_levels for job in jobs})  # fmt: skip
+        alike = len(set(chains.values())) == 1
+        entry["restart_levels"] = next(iter(chains.values())) if alike else chains
     if len(work) < len(rows):
         entry["cases"] = [int(r["case_index"]) for r in work]
     m["extensions"] = [*earlier, entry]
